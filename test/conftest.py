@@ -1,0 +1,78 @@
+"""Shared test fixtures.
+
+* Every test session runs in its own random ``ROS_DOMAIN_ID`` with localhost-only discovery, set
+  before anything imports rclpy, so parallel runs (xdist workers, other users) never cross-talk.
+* ``real_data`` locates ``../shared/data/real`` (third-party recordings) or skips with the reason.
+* ``colcon_install`` builds the package once per session with colcon, as a ROS user would.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+REAL_DATA = REPO.parent / "shared" / "data" / "real"
+
+# -- ROS isolation: before any rclpy import ------------------------------------------------------
+_worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
+_rng = random.Random(os.getpid())
+os.environ["ROS_DOMAIN_ID"] = str(_rng.randint(1, 200))
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
+os.environ.pop("ROS_STATIC_PEERS", None)
+
+
+def pytest_report_header(config):
+    return f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} (worker {_worker}), discovery LOCALHOST"
+
+
+@pytest.fixture(scope="session")
+def real_data() -> Path:
+    """Path of ../shared/data/real, or skip: a user's clone has no ../shared next to it."""
+    if not REAL_DATA.is_dir():
+        pytest.skip(f"third-party recordings not found at {REAL_DATA} (only in the team checkout)")
+    return REAL_DATA
+
+
+@pytest.fixture(scope="session")
+def colcon_install(tmp_path_factory) -> Path:
+    """``colcon build`` of this package into a temporary workspace; returns its install/ dir."""
+    colcon = Path(sys.executable).with_name("colcon")
+    if not colcon.exists():
+        colcon = shutil.which("colcon")
+    assert colcon, "colcon is not installed (it is in requirements.txt)"
+    ws = tmp_path_factory.mktemp("colcon_ws")
+    cmd = [
+        str(colcon), "--log-base", str(ws / "log"), "build",
+        "--paths", str(REPO),
+        "--build-base", str(ws / "build"),
+        "--install-base", str(ws / "install"),
+    ]
+    proc = subprocess.run(cmd, cwd=ws, capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, f"colcon build failed:\n{proc.stdout}\n{proc.stderr}"
+    return ws / "install"
+
+
+@pytest.fixture(scope="session")
+def ros_env(colcon_install) -> dict:
+    """The environment a ROS user has after ``source install/setup.bash`` (this session's domain)."""
+    env = {k: v for k, v in os.environ.items() if k not in ("AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH")}
+    proc = subprocess.run(
+        ["bash", "-c", f"source {colcon_install}/setup.bash && env -0"],
+        capture_output=True, env=env, timeout=60, check=True,
+    )
+    sourced = dict(item.split("=", 1) for item in proc.stdout.decode().split("\0") if "=" in item)
+    sourced["PYTHONUNBUFFERED"] = "1"
+    return sourced
+
+
+def installed_executable(colcon_install: Path, name: str) -> Path:
+    """Where ``ros2 run subsea_imu_ros <name>`` would find ``name``."""
+    return colcon_install / "subsea_imu_ros" / "lib" / "subsea_imu_ros" / name
