@@ -1,0 +1,311 @@
+"""Motionless-window ("rest") detection -- the one detector shared by calibration and trajectory.
+
+The test, evaluated for every sample ``i`` on the trailing window of ``W`` samples ``[i-W+1, i]``:
+
+1. **variance tests** -- for each gyro axis and each accelerometer axis the window's sample variance
+   divided by that axis's reference noise variance (``sigma^2`` of one sample at rest).  The largest
+   of the three gyro ratios and the largest of the three accelerometer ratios must both be
+   ``<= enter_ratio`` to *enter* rest and stay ``<= exit_ratio`` to *remain* in rest (hysteresis).
+   For white noise the ratio is ``chi2(W-1)/(W-1)``: mean 1, standard deviation ``sqrt(2/(W-1))``
+   (0.2 for the default 0.5 s window at 100 Hz), so the defaults (4 and 8) essentially never cut a
+   true rest, while motion several times the noise is caught within one window.
+2. **absolute tests** -- the window-mean angular rate ``|mean omega_b| <= gyro_mean_max_radps``
+   (rejects steady rotation, e.g. a rate table or a spinning fall, whose variance is small) and the
+   window-mean specific force ``| |mean f_b| - g | <= accel_norm_tol_mps2`` (rejects steady linear
+   acceleration).  Both limits are generous enough for uncalibrated MEMS biases and scale errors.
+3. **minimum duration** -- a rest window is reported only if it spans ``>= min_duration_s``
+   (header-stamp time from its first to its last sample).
+
+A rest window starts at the first sample of the first window that passes the *enter* test and ends
+(exclusive) at the sample whose window first fails the *remain* test (or at the end of the data).
+
+Reference noise: either given (the sensor noise model, e.g. from a calibration file, see
+:meth:`RestThresholds.from_noise`) or estimated robustly from the record itself
+(:meth:`RestThresholds.estimate`): per axis, the 10th percentile of the trailing-window variances,
+clamped to ``[floor, cap]``.  That estimate assumes at least ~10 % of the record is at rest; the
+cap (gyro 0.02 rad/s, accelerometer 0.2 m/s^2 per sample) keeps a record without any rest from
+calling its quietest part "rest".  The floor keeps error-free (simulated ``ideal``) data working.
+
+Caveat stated once: a body falling at constant speed without spinning is indistinguishable from rest
+for any inertial detector; the launch segmenter therefore only looks for rest after the impact.
+
+:func:`detect_rest_windows` (batch) and :class:`RestDetector` (incremental, fed blocks) share the
+same code path: the batch function feeds the whole record as one block, and every window statistic
+is computed from the same samples in the same order, so the two agree exactly for any blocking.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import DataError
+from .frames import NS_PER_S, STANDARD_GRAVITY_MPS2
+from .types import ImuSamples
+
+__all__ = [
+    "RestThresholds",
+    "RestDetector",
+    "detect_rest_windows",
+    "window_variance_ratios",
+    "DEFAULT_WINDOW_S",
+    "DEFAULT_MIN_DURATION_S",
+]
+
+DEFAULT_WINDOW_S = 0.5
+DEFAULT_MIN_DURATION_S = 1.0
+# Clamp of the per-sample reference standard deviation estimated from a record.
+GYRO_SIGMA_FLOOR_RADPS = 2.0e-4
+GYRO_SIGMA_CAP_RADPS = 0.02
+ACCEL_SIGMA_FLOOR_MPS2 = 2.0e-3
+ACCEL_SIGMA_CAP_MPS2 = 0.2
+_ESTIMATE_PERCENTILE = 10.0
+
+
+@dataclass(frozen=True)
+class RestThresholds:
+    """Everything the detector needs, fixed before the first sample (so streaming = batch).
+
+    Attributes
+    ----------
+    window_samples : W, length of the trailing window in samples (>= 3).
+    gyro_var_radps2 : (3,) reference per-sample variance of each gyro axis, (rad/s)^2.
+    accel_var_mps2sq : (3,) reference per-sample variance of each accelerometer axis, (m/s^2)^2.
+    enter_ratio, exit_ratio : variance-ratio limits to enter / remain in rest (enter <= exit).
+    gyro_mean_max_radps : limit on |window-mean angular rate|, rad/s.
+    accel_norm_tol_mps2 : limit on | |window-mean specific force| - g |, m/s^2.
+    gravity_mps2 : g used by the norm test.
+    min_duration_s : shortest rest window reported, s.
+    """
+
+    window_samples: int
+    gyro_var_radps2: np.ndarray
+    accel_var_mps2sq: np.ndarray
+    enter_ratio: float = 4.0
+    exit_ratio: float = 8.0
+    gyro_mean_max_radps: float = 0.1
+    accel_norm_tol_mps2: float = 0.5
+    gravity_mps2: float = STANDARD_GRAVITY_MPS2
+    min_duration_s: float = DEFAULT_MIN_DURATION_S
+
+    def __post_init__(self) -> None:
+        if int(self.window_samples) < 3:
+            raise DataError(f"rest window must hold at least 3 samples, got {self.window_samples}")
+        object.__setattr__(self, "window_samples", int(self.window_samples))
+        for name in ("gyro_var_radps2", "accel_var_mps2sq"):
+            v = np.broadcast_to(np.asarray(getattr(self, name), dtype=np.float64), (3,)).copy()
+            if not np.all(np.isfinite(v)) or np.any(v <= 0):
+                raise DataError(f"rest detector {name} must be finite and > 0, got {v}")
+            object.__setattr__(self, name, v)
+        if not 0 < self.enter_ratio <= self.exit_ratio:
+            raise DataError("rest detector needs 0 < enter_ratio <= exit_ratio")
+
+    @classmethod
+    def from_noise(
+        cls,
+        gyro_sigma_radps,
+        accel_sigma_mps2,
+        rate_hz: float,
+        *,
+        window_s: float = DEFAULT_WINDOW_S,
+        **kw,
+    ) -> RestThresholds:
+        """From a noise model: per-sample standard deviations (scalar or (3,)) at ``rate_hz``.
+
+        For a white-noise density ``N`` (unit/sqrt(Hz)) the per-sample standard deviation is
+        ``N * sqrt(rate_hz)`` when the noise is generated over the full Nyquist band
+        (``N * sqrt(rate_hz / 2)`` for a two-sided convention) -- pass whichever your model uses.
+        """
+        if not np.isfinite(rate_hz) or rate_hz <= 0:
+            raise DataError(f"sample rate must be > 0 Hz, got {rate_hz}")
+        w = max(3, int(round(window_s * rate_hz)))
+        g = np.maximum(np.broadcast_to(np.asarray(gyro_sigma_radps, float), (3,)), GYRO_SIGMA_FLOOR_RADPS)
+        a = np.maximum(np.broadcast_to(np.asarray(accel_sigma_mps2, float), (3,)), ACCEL_SIGMA_FLOOR_MPS2)
+        return cls(w, g**2, a**2, **kw)
+
+    @classmethod
+    def estimate(cls, imu: ImuSamples, *, window_s: float = DEFAULT_WINDOW_S, **kw) -> RestThresholds:
+        """Reference noise estimated from the record itself (see the module docstring)."""
+        _check_imu(imu)
+        rate = imu.sample_rate_hz()
+        if not np.isfinite(rate):
+            raise DataError("cannot estimate a sample rate: time stamps do not increase")
+        w = max(3, int(round(window_s * rate)))
+        if len(imu) < w:
+            raise DataError(f"record too short for rest detection: {len(imu)} samples < window {w}")
+        gv = np.percentile(_window_var(imu.omega_b, w), _ESTIMATE_PERCENTILE, axis=0)
+        av = np.percentile(_window_var(imu.f_b, w), _ESTIMATE_PERCENTILE, axis=0)
+        gv = np.clip(gv, GYRO_SIGMA_FLOOR_RADPS**2, GYRO_SIGMA_CAP_RADPS**2)
+        av = np.clip(av, ACCEL_SIGMA_FLOOR_MPS2**2, ACCEL_SIGMA_CAP_MPS2**2)
+        return cls(w, gv, av, **kw)
+
+
+def _check_imu(imu: ImuSamples) -> None:
+    if not (np.all(np.isfinite(imu.omega_b)) and np.all(np.isfinite(imu.f_b))):
+        raise DataError("IMU samples contain NaN or Inf")
+    if len(imu) > 1 and np.any(np.diff(imu.t_ns) <= 0):
+        raise DataError("IMU time stamps do not strictly increase")
+
+
+def _windows(x: np.ndarray, w: int) -> np.ndarray:
+    """(n-w+1, 3, w) view of trailing windows of an (n, 3) array."""
+    return np.lib.stride_tricks.sliding_window_view(x, w, axis=0)
+
+
+def _window_var(x: np.ndarray, w: int) -> np.ndarray:
+    """(n-w+1, 3) sample variance (ddof=1) of each trailing window, exact two-pass per window."""
+    win = _windows(x, w)
+    mean = win.mean(axis=-1, keepdims=True)
+    return ((win - mean) ** 2).sum(axis=-1) / (w - 1)
+
+
+def window_variance_ratios(omega_b: np.ndarray, f_b: np.ndarray, th: RestThresholds):
+    """Per-window statistics for trailing windows of (n, 3) gyro and accelerometer arrays.
+
+    Returns ``(gyro_ratio, accel_ratio, gyro_mean_norm, accel_norm_err)``, each of shape
+    ``(n - W + 1,)``; entry ``k`` belongs to the window ending at sample ``k + W - 1``.
+    """
+    w = th.window_samples
+    gwin = _windows(omega_b, w)
+    awin = _windows(f_b, w)
+    gmean = gwin.mean(axis=-1)
+    amean = awin.mean(axis=-1)
+    gvar = ((gwin - gmean[..., None]) ** 2).sum(axis=-1) / (w - 1)
+    avar = ((awin - amean[..., None]) ** 2).sum(axis=-1) / (w - 1)
+    gr = (gvar / th.gyro_var_radps2).max(axis=-1)
+    ar = (avar / th.accel_var_mps2sq).max(axis=-1)
+    return gr, ar, np.linalg.norm(gmean, axis=-1), np.abs(np.linalg.norm(amean, axis=-1) - th.gravity_mps2)
+
+
+@dataclass
+class RestDetector:
+    """Incremental rest detector: feed :class:`ImuSamples` blocks in time order with :meth:`update`.
+
+    ``update`` returns the rest windows *closed* by that block as ``(i0, i1)`` global sample indices
+    (``i1`` exclusive, counted from the first sample ever fed); :meth:`finish` closes an open window
+    at the end of the data.  :attr:`windows` holds every window reported so far and
+    :attr:`open_since` the start index of a rest in progress (or None), with
+    :meth:`open_duration_s` its current length -- what a streaming node needs to decide that
+    "enough motionless time" has passed.
+    """
+
+    thresholds: RestThresholds
+    windows: list[tuple[int, int]] = field(default_factory=list)
+    open_since: int | None = None
+    _n_seen: int = 0
+    _tail_g: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    _tail_a: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    _tail_t: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    _last_t_ns: int | None = None
+    _open_t0_ns: int | None = None
+    _finished: bool = False
+
+    def update(self, block: ImuSamples) -> list[tuple[int, int]]:
+        """Consume a block; return the windows it closed (each ``>= min_duration_s``)."""
+        if self._finished:
+            raise DataError("RestDetector.update() after finish()")
+        n = len(block)
+        if n == 0:
+            return []
+        _check_imu(block)
+        if self._last_t_ns is not None and block.t_ns[0] <= self._last_t_ns:
+            raise DataError("IMU time stamps do not strictly increase across blocks")
+        th = self.thresholds
+        w = th.window_samples
+        g = np.concatenate([self._tail_g, block.omega_b])
+        a = np.concatenate([self._tail_a, block.f_b])
+        t = np.concatenate([self._tail_t, block.t_ns])
+        base = self._n_seen - self._tail_g.shape[0]  # global index of g[0]
+        closed: list[tuple[int, int]] = []
+        if g.shape[0] >= w:
+            gr, ar, gm, an = window_variance_ratios(g, a, th)
+            ok_abs = (gm <= th.gyro_mean_max_radps) & (an <= th.accel_norm_tol_mps2)
+            can_enter = ok_abs & (gr <= th.enter_ratio) & (ar <= th.enter_ratio)
+            can_stay = ok_abs & (gr <= th.exit_ratio) & (ar <= th.exit_ratio)
+            end_idx0 = base + w - 1  # global index of the sample ending window 0
+            k = 0
+            m = gr.shape[0]
+            while k < m:
+                if self.open_since is None:
+                    nz = np.flatnonzero(can_enter[k:])
+                    if nz.size == 0:
+                        break
+                    k += int(nz[0])
+                    start = end_idx0 + k - w + 1
+                    if self.windows and start < self.windows[-1][1]:
+                        start = self.windows[-1][1]
+                    self.open_since = start
+                    self._open_t0_ns = int(t[start - base])
+                    k += 1
+                else:
+                    nz = np.flatnonzero(~can_stay[k:])
+                    if nz.size == 0:
+                        break
+                    k += int(nz[0])
+                    end = end_idx0 + k  # the sample whose window failed; exclusive end
+                    win = self._close(end, int(t[end - 1 - base]))
+                    if win is not None:
+                        closed.append(win)
+                    k += 1
+        # keep the last w-1 samples for the next block's first windows
+        keep = min(w - 1, g.shape[0])
+        self._tail_g = g[g.shape[0] - keep:].copy()
+        self._tail_a = a[a.shape[0] - keep:].copy()
+        self._tail_t = t[t.shape[0] - keep:].copy()
+        self._n_seen += n
+        self._last_t_ns = int(t[-1])
+        return closed
+
+    def _close(self, end: int, t_last_ns: int) -> tuple[int, int] | None:
+        start = self.open_since
+        t0 = self._open_t0_ns
+        self.open_since = None
+        self._open_t0_ns = None
+        if start is None or t0 is None:
+            return None
+        if (t_last_ns - t0) / NS_PER_S >= self.thresholds.min_duration_s:
+            self.windows.append((start, end))
+            return (start, end)
+        return None
+
+    def open_duration_s(self) -> float:
+        """Length (s) of the rest in progress up to the last sample fed (0.0 if none)."""
+        if self.open_since is None or self._open_t0_ns is None or self._last_t_ns is None:
+            return 0.0
+        return (self._last_t_ns - self._open_t0_ns) / NS_PER_S
+
+    def finish(self) -> list[tuple[int, int]]:
+        """End of data: close a rest in progress (if long enough); returns it as a list (0 or 1)."""
+        if self._finished:
+            return []
+        self._finished = True
+        if self.open_since is None or self._last_t_ns is None:
+            return []
+        win = self._close(self._n_seen, self._last_t_ns)
+        return [] if win is None else [win]
+
+
+def detect_rest_windows(
+    imu: ImuSamples,
+    *,
+    thresholds: RestThresholds | None = None,
+    window_s: float = DEFAULT_WINDOW_S,
+    min_duration_s: float = DEFAULT_MIN_DURATION_S,
+    gravity_mps2: float = STANDARD_GRAVITY_MPS2,
+    **kw,
+) -> list[tuple[int, int]]:
+    """Rest windows of a whole record as ``[(i0, i1), ...]`` sample indices (``i1`` exclusive).
+
+    ``thresholds`` fixes every limit (e.g. ``RestThresholds.from_noise`` with the calibration's noise
+    model); without it they are estimated from ``imu`` (``window_s``, ``min_duration_s``,
+    ``gravity_mps2`` and any other :class:`RestThresholds` field given as keyword).
+    """
+    if thresholds is None:
+        thresholds = RestThresholds.estimate(
+            imu, window_s=window_s, min_duration_s=min_duration_s, gravity_mps2=gravity_mps2, **kw
+        )
+    det = RestDetector(thresholds)
+    det.update(imu)
+    det.finish()
+    return list(det.windows)
