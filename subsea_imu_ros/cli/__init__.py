@@ -18,7 +18,9 @@ from .. import __version__
 from ..core.errors import SubseaImuError
 
 # subcommand name -> module (relative to this package)
-COMMANDS: dict[str, str] = {}
+COMMANDS: dict[str, str] = {
+    "import": "import_csv",
+}
 
 
 class _Parser(argparse.ArgumentParser):
