@@ -1,0 +1,249 @@
+"""In-run sensor biases taken from the recording itself (seed Fig. 2 and the text after it).
+
+* **Gyro bias** ``b_g`` (rad/s): the mean angular rate over the motionless window after the impact
+  (edges trimmed by ``edge_trim_s`` so impact ringing does not leak in), optionally pooled with a
+  motionless hang window.  Its statistical uncertainty is ``std / sqrt(N)`` per axis.
+* **Accelerometer bias** ``b_a`` (m/s^2): the mean specific force minus the gravity reaction
+  predicted from the attitude.  With a hang window *and* a rest window the attitude change between
+  them is known from the bias-corrected gyros, so both windows are expressed in one frame -- the
+  body frame at the first hang sample, "frame 0" -- where, for every static sample ``j``,
+
+      ``C_0j f_j = g u_0 + C_0j b_a + noise``      (``u_0``: unit up vector in frame 0)
+
+  The window means ``y_k = mean C_0j f_j`` and ``M_k = mean C_0j`` give six equations in the five
+  unknowns ``u_0`` (unit vector, 2 DOF) and ``b_a``, solved by Gauss-Newton weighted by
+  ``sqrt(N_k)/sigma_k``.  This is the joint estimate from both windows: the component of ``b_a``
+  perpendicular to the rotation axis between the windows comes from the two gravity observations,
+  the component along gravity from ``|f - b_a| = g``.  A weak zero-mean prior
+  (``accel_prior_sigma_mps2``, default 0.5 m/s^2 ~ 50 mg, a generous MEMS turn-on bias) keeps a
+  direction that the data cannot see (e.g. no rotation between the windows, or a single window)
+  at zero with that prior as its reported uncertainty -- such cases also get a warning.
+
+The attitude between the windows is propagated with ``propagate(imu) -> q (n, 4)``, the attitude
+of every sample relative to the first (identity at sample 0); by default the core strapdown
+(``core.strapdown.integrate``) from the identity.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import quaternion as Q
+from .errors import DataError, SegmentationError
+from .frames import NS_PER_S, STANDARD_GRAVITY_MPS2
+from .types import ImuSamples
+
+__all__ = ["InRunBiases", "estimate_inrun_biases", "strapdown_relative_attitude", "WEAK_ACCEL_BIAS_SIGMA_MPS2"]
+
+# an accelerometer-bias component with a 1-sigma uncertainty above this is reported as weakly observed
+WEAK_ACCEL_BIAS_SIGMA_MPS2 = 0.02  # ~2 mg, ~0.1 deg of inclination
+
+
+@dataclass(frozen=True)
+class InRunBiases:
+    """Biases found in a recording, their 1-sigma statistical uncertainty and where they came from.
+
+    b_g, sigma_b_g : (3,) rad/s.   b_a, sigma_b_a : (3,) m/s^2.
+    gyro_windows : sample ranges (i0, i1) averaged for b_g.   rest_window, hang_window : the
+    (trimmed) static windows used for b_a (hang None for the single-window estimate).
+    n_gyro : samples behind b_g.   accel_method : "two_window" | "single_window".
+    warnings : human-readable notes (weakly observable directions, ...).
+    """
+
+    b_g: np.ndarray
+    sigma_b_g: np.ndarray
+    b_a: np.ndarray
+    sigma_b_a: np.ndarray
+    gyro_windows: tuple[tuple[int, int], ...]
+    rest_window: tuple[int, int]
+    hang_window: tuple[int, int] | None
+    n_gyro: int
+    accel_method: str
+    up_0: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
+    warnings: tuple[str, ...] = ()
+
+    @classmethod
+    def zero(cls) -> InRunBiases:
+        z = np.zeros(3)
+        return cls(z, z, z, z, (), (0, 0), None, 0, "none")
+
+    def apply(self, imu: ImuSamples) -> ImuSamples:
+        """Samples with the biases removed: ``omega_b - b_g``, ``f_b - b_a``."""
+        return imu.with_values(omega_b=imu.omega_b - self.b_g, f_b=imu.f_b - self.b_a)
+
+    def to_dict(self) -> dict:
+        """JSON-safe summary (lists of floats, SI units)."""
+        return {
+            "gyro_bias_radps": [float(x) for x in self.b_g],
+            "gyro_bias_sigma_radps": [float(x) for x in self.sigma_b_g],
+            "accel_bias_mps2": [float(x) for x in self.b_a],
+            "accel_bias_sigma_mps2": [float(x) for x in self.sigma_b_a],
+            "gyro_samples": int(self.n_gyro),
+            "accel_method": self.accel_method,
+        }
+
+
+def strapdown_relative_attitude(imu: ImuSamples) -> np.ndarray:
+    """Attitude of every sample relative to the first, (n, 4) (x, y, z, w), by the core strapdown."""
+    from .strapdown import integrate  # lazy: strapdown is only needed when biases are estimated
+
+    traj = integrate(imu, Q.identity())
+    idx = np.searchsorted(traj.t_ns, imu.t_ns)
+    if traj.t_ns.shape[0] == 0 or np.any(idx >= traj.t_ns.shape[0]) or np.any(traj.t_ns[idx] != imu.t_ns):
+        raise DataError("strapdown trajectory does not cover every sample time")
+    return np.asarray(traj.q_nb)[idx]
+
+
+def _trim(win: tuple[int, int], t_ns: np.ndarray, trim_s: float) -> tuple[int, int]:
+    i0, i1 = int(win[0]), int(win[1])
+    if trim_s <= 0 or i1 - i0 < 3:
+        return i0, i1
+    tr = int(round(trim_s * NS_PER_S))
+    j0 = int(np.searchsorted(t_ns, t_ns[i0] + tr, side="left"))
+    j1 = int(np.searchsorted(t_ns, t_ns[i1 - 1] - tr, side="right"))
+    if j1 - j0 < max(3, (i1 - i0) // 2):  # never trim away more than half
+        return i0, i1
+    return j0, j1
+
+
+def _mean_sigma(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    n = x.shape[0]
+    mean = x.mean(axis=0)
+    std = x.std(axis=0, ddof=1) if n > 1 else np.zeros(3)
+    return mean, std / np.sqrt(n)
+
+
+def estimate_inrun_biases(
+    imu: ImuSamples,
+    *,
+    rest_window: tuple[int, int] | None = None,
+    hang_window: tuple[int, int] | None = None,
+    gravity_mps2: float = STANDARD_GRAVITY_MPS2,
+    edge_trim_s: float = 0.25,
+    gyro_from_hang: bool = False,
+    accel_prior_sigma_mps2: float = 0.5,
+    propagate: Callable[[ImuSamples], np.ndarray] | None = None,
+) -> InRunBiases:
+    """Gyro and accelerometer biases from a recording's motionless windows.
+
+    ``rest_window`` / ``hang_window`` are ``(i0, i1)`` sample ranges (``i1`` exclusive).  Without
+    ``rest_window`` the last window found by :func:`~subsea_imu_ros.core.rest.detect_rest_windows`
+    is used (the rest after the movement extinguishes).  Without ``hang_window`` only the component
+    of ``b_a`` along gravity is observable (single-window estimate, with a warning).
+    """
+    n = len(imu)
+    if n < 3:
+        raise DataError(f"too few samples for bias estimation: {n}")
+    if not (np.all(np.isfinite(imu.omega_b)) and np.all(np.isfinite(imu.f_b))):
+        raise DataError("IMU samples contain NaN or Inf")
+    if rest_window is None:
+        from .rest import detect_rest_windows
+
+        wins = detect_rest_windows(imu, gravity_mps2=gravity_mps2)
+        if not wins:
+            raise SegmentationError("no motionless window found for the in-run biases")
+        rest_window = wins[-1]
+    for name, w in (("rest", rest_window), ("hang", hang_window)):
+        if w is not None and not (0 <= w[0] < w[1] <= n and w[1] - w[0] >= 3):
+            raise DataError(f"{name} window {tuple(w)} is not a range of >= 3 samples inside 0..{n}")
+    if hang_window is not None and hang_window[1] > rest_window[0]:
+        raise DataError("hang window must end before the rest window starts")
+    warnings: list[str] = []
+    rest = _trim(rest_window, imu.t_ns, edge_trim_s)
+    hang = None if hang_window is None else _trim(hang_window, imu.t_ns, edge_trim_s)
+
+    # -- gyro: mean over the rest (optionally pooled with the hang) -------------------------------
+    gyro_windows = [rest] + ([hang] if (gyro_from_hang and hang is not None) else [])
+    om = np.concatenate([imu.omega_b[a:b] for a, b in gyro_windows])
+    b_g, sigma_b_g = _mean_sigma(om)
+
+    # -- accelerometer: gravity reaction from the attitude ------------------------------------------
+    if hang is None:
+        y = imu.f_b[rest[0]:rest[1]]
+        windows = [(y.mean(axis=0), np.eye(3), y.shape[0], _pooled_sigma(y))]
+        method = "single_window"
+        warnings.append("accelerometer bias from the rest window alone: only its component along "
+                        "gravity is observable")
+    else:
+        seg = imu[hang[0]:rest[1]].with_values(omega_b=imu.omega_b[hang[0]:rest[1]] - b_g)
+        q0j = np.asarray((propagate or strapdown_relative_attitude)(seg), dtype=np.float64)
+        if q0j.shape != (len(seg), 4):
+            raise DataError(f"propagate() must return ({len(seg)}, 4) quaternions, got {q0j.shape}")
+        C0j = Q.to_matrix(q0j)
+        y0 = np.einsum("nij,nj->ni", C0j, imu.f_b[hang[0]:rest[1]])
+        # angle random walk of the propagation from the hang to the rest: sigma_phi = sigma_g sqrt(T dt)
+        dt = float(np.median(np.diff(imu.t_ns))) / NS_PER_S
+        t_span = (imu.t_ns[rest[0]] - 0.5 * (imu.t_ns[hang[0]] + imu.t_ns[hang[1] - 1])) / NS_PER_S
+        sigma_phi = float(np.sqrt(np.mean(sigma_b_g**2)) * np.sqrt(om.shape[0]) * np.sqrt(max(t_span, 0.0) * dt))
+        windows = []
+        for k, (a, b) in enumerate((hang, rest)):
+            sl = slice(a - hang[0], b - hang[0])
+            nk = b - a
+            sk = _pooled_sigma(y0[sl])
+            if k == 1:  # fold the attitude uncertainty into the rest window's effective weight
+                sk = float(np.sqrt(sk**2 + nk * (gravity_mps2 * sigma_phi) ** 2))
+            windows.append((y0[sl].mean(axis=0), C0j[sl].mean(axis=0), nk, sk))
+        method = "two_window"
+    b_a, sigma_b_a, up_0 = _solve_accel_bias(windows, gravity_mps2, accel_prior_sigma_mps2)
+    weak = [ax for ax, s in zip("xyz", sigma_b_a, strict=True) if s > WEAK_ACCEL_BIAS_SIGMA_MPS2]
+    if weak and method == "two_window":
+        warnings.append(
+            "accelerometer bias weakly observable on axis " + ",".join(weak)
+            + " (the attitude barely changed between the hang and the rest)"
+        )
+    return InRunBiases(
+        b_g=b_g, sigma_b_g=sigma_b_g, b_a=b_a, sigma_b_a=sigma_b_a,
+        gyro_windows=tuple(gyro_windows), rest_window=rest, hang_window=hang,
+        n_gyro=int(om.shape[0]), accel_method=method, up_0=up_0, warnings=tuple(warnings),
+    )
+
+
+def _pooled_sigma(y: np.ndarray) -> float:
+    """Per-sample noise (m/s^2) of a window: RMS over axes of the sample std (floor 1e-6)."""
+    if y.shape[0] < 2:
+        return 1e-3
+    return float(max(np.sqrt(np.mean(y.var(axis=0, ddof=1))), 1e-6))
+
+
+def _perp_basis(u: np.ndarray) -> np.ndarray:
+    helper = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = np.cross(u, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(u, e1)
+    return np.column_stack([e1, e2])
+
+
+def _solve_accel_bias(windows, g: float, prior_sigma: float, iters: int = 20):
+    """Gauss-Newton for (u unit, b) in y_k = g u + M_k b (see the module docstring).
+
+    ``windows``: list of (y_k (3,), M_k (3, 3), N_k, sigma_k).  Returns b (3,), sigma_b (3,), u (3,).
+    """
+    if prior_sigma <= 0:
+        raise DataError("accel_prior_sigma_mps2 must be > 0")
+    u = windows[0][0] / np.linalg.norm(windows[0][0])
+    b = np.zeros(3)
+    cov = np.eye(5)
+    for _ in range(iters):
+        E = _perp_basis(u)
+        rows, res = [], []
+        for y, M, nk, sk in windows:
+            w = np.sqrt(nk) / sk
+            rows.append(np.hstack([-w * g * E, -w * M]))
+            res.append(w * (y - g * u - M @ b))
+        rows.append(np.hstack([np.zeros((3, 2)), np.eye(3) / prior_sigma]))
+        res.append(b / prior_sigma)
+        J = np.vstack(rows)
+        r = np.concatenate(res)
+        JtJ = J.T @ J
+        cov = np.linalg.inv(JtJ)
+        step = -cov @ (J.T @ r)
+        u = u + E @ step[:2]
+        u /= np.linalg.norm(u)
+        b = b + step[2:]
+        if np.linalg.norm(step) < 1e-13:
+            break
+    sigma_b = np.sqrt(np.clip(np.diag(cov)[2:], 0.0, None))
+    return b, sigma_b, u

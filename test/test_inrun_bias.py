@@ -1,0 +1,83 @@
+"""In-run biases from the recording: gyro = rest mean, accelerometer = two-window gravity fit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from _launch_drop import make_drop, simple_propagate
+
+from subsea_imu_ros.core.errors import DataError
+from subsea_imu_ros.core.inrun_bias import InRunBiases, estimate_inrun_biases
+from subsea_imu_ros.core.segments import segment_launch
+
+G = 9.80665
+
+
+def _estimate(imu, **kw):
+    seg = segment_launch(imu)
+    return estimate_inrun_biases(imu, rest_window=seg.rest, hang_window=seg.hang,
+                                 propagate=simple_propagate, **kw), seg
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3, 4, 5])
+def test_gyro_bias_is_within_3_sigma_of_its_statistical_limit(seed):
+    imu, truth = make_drop(seed=seed, sway_deg=0.5, ringing_deg=0.3)
+    b, seg = _estimate(imu)
+    n = b.n_gyro
+    limit = truth["gyro_sigma"] / np.sqrt(n)  # noise / sqrt(N)
+    assert b.sigma_b_g == pytest.approx(np.full(3, limit), rel=0.1)
+    assert np.all(np.abs(b.b_g - truth["gyro_bias"]) < 3 * limit)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_accelerometer_bias_from_hang_and_rest_is_within_3_sigma(seed):
+    imu, truth = make_drop(seed=seed, sway_deg=0.5, incl_deg=3.0 + seed)
+    b, _ = _estimate(imu)
+    assert b.accel_method == "two_window" and b.warnings == ()
+    assert np.all(b.sigma_b_a < 2e-3 * G)  # the propagation's angle random walk dominates: ~1 mg
+    assert np.all(np.abs(b.b_a - truth["accel_bias"]) < 3 * b.sigma_b_a)
+
+
+def test_error_free_drop_gives_zero_biases():
+    imu, truth = make_drop(seed=1, gyro_bias=np.zeros(3), accel_bias=np.zeros(3), gyro_sigma=0.0,
+                           accel_sigma=0.0)
+    b, _ = _estimate(imu)
+    assert np.all(np.abs(b.b_g) < 1e-12)
+    assert np.all(np.abs(b.b_a) < 2e-4)  # limited by the test's simple propagation only
+
+
+def test_single_window_sees_only_the_bias_along_gravity():
+    imu, truth = make_drop(seed=2, incl_deg=0.0)
+    seg = segment_launch(imu)
+    b = estimate_inrun_biases(imu, rest_window=seg.rest)
+    assert b.accel_method == "single_window" and "only its component along gravity" in b.warnings[0]
+    # body x is vertical: the x bias is observable, y/z stay at the prior (0, sigma 0.5 m/s^2)
+    assert abs(b.b_a[0] - truth["accel_bias"][0]) < 3 * b.sigma_b_a[0] + 1e-4
+    assert np.allclose(b.b_a[1:], 0.0, atol=0.01) and np.all(b.sigma_b_a[1:] > 0.4)
+
+
+def test_weak_accel_observability_is_warned_when_the_attitude_does_not_change():
+    imu, _ = make_drop(seed=3, incl_deg=0.0, spin_per_m=0.0)
+    b, _ = _estimate(imu)
+    assert any("weakly observable on axis y,z" in w for w in b.warnings)
+
+
+def test_apply_removes_the_biases_and_to_dict_is_plain_json():
+    imu, truth = make_drop(seed=4)
+    b, seg = _estimate(imu)
+    cor = b.apply(imu)
+    assert np.allclose(cor.omega_b, imu.omega_b - b.b_g) and np.allclose(cor.f_b, imu.f_b - b.b_a)
+    d = b.to_dict()
+    assert d["accel_method"] == "two_window" and all(isinstance(x, float) for x in d["gyro_bias_radps"])
+    assert np.all(InRunBiases.zero().b_a == 0)
+
+
+def test_bad_windows_raise_data_error():
+    imu, _ = make_drop(seed=0)
+    with pytest.raises(DataError, match="not a range"):
+        estimate_inrun_biases(imu, rest_window=(10, 5))
+    with pytest.raises(DataError, match="end before"):
+        estimate_inrun_biases(imu, rest_window=(100, 300), hang_window=(0, 200))
+    with pytest.raises(DataError, match=r"\(\d+, 4\)"):
+        estimate_inrun_biases(imu, rest_window=(2000, 2300), hang_window=(0, 200),
+                              propagate=lambda s: np.zeros((3, 4)))
