@@ -57,6 +57,8 @@ __all__ = [
     "read_odometry",
     "write_imu_bag",
     "bag_topics",
+    "BagSummary",
+    "describe",
     "normalize_topic",
     "jazzy_typestore",
 ]
@@ -492,6 +494,30 @@ def _select(bag: _Bag, topic: str | None, msgtype: str, what: str) -> str:
         f"{bag.path} has {len(candidates)} {msgtype} topics ({', '.join(candidates)}); "
         f"choose one with the {what} option"
     )
+
+
+class BagSummary(NamedTuple):
+    """Bag-level metadata: storage ("mcap" | "sqlite3" | "ros1"), total message count, log-time
+    range of all messages (ns; 0 for an empty bag) and the topics."""
+
+    path: Path
+    storage: str
+    message_count: int
+    start_ns: int
+    end_ns: int
+    topics: dict[str, TopicInfo]
+
+
+def describe(path) -> BagSummary:
+    """Metadata of a bag without reading its messages."""
+    bag = _Bag(path)
+    try:
+        r = bag.reader
+        n = int(r.message_count)
+        start, end = (int(r.start_time), int(r.end_time) - 1) if n else (0, 0)
+        return BagSummary(bag.path, bag.storage, n, start, end, dict(bag.topics))
+    finally:
+        bag.close()
 
 
 def bag_topics(path) -> dict[str, TopicInfo]:

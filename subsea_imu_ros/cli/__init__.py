@@ -20,6 +20,7 @@ from ..core.errors import SubseaImuError
 # subcommand name -> module (relative to this package)
 COMMANDS: dict[str, str] = {
     "import": "import_csv",
+    "info": "info",
 }
 
 

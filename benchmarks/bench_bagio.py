@@ -1,0 +1,104 @@
+"""Benchmark: bagio write and read throughput, 100k sensor_msgs/Imu messages per storage format.
+
+For each format (mcap, sqlite3, ros1): ``write_imu_bag`` of ``--messages`` samples with
+covariances; ``read_imu`` (read_all); ``iter_blocks(8192)``; and as a reference rosbags' own
+``AnyReader`` loop with ``deserialize`` of every message (what a per-message reader costs).
+Best of ``--repeat`` runs, messages per second.  Also checks the read data equal the written data.
+
+    .venv/bin/python benchmarks/bench_bagio.py [--messages 100000] [--repeat 3] [--out FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import shutil
+import sys
+import tempfile
+import time
+from importlib.metadata import version
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from rosbags.highlevel import AnyReader
+
+from subsea_imu_ros import bagio
+from subsea_imu_ros.core.types import ImuSamples
+
+
+def samples(n: int) -> ImuSamples:
+    rng = np.random.default_rng(0)
+    t_ns = 1_765_000_000_000_000_000 + np.arange(n, dtype=np.int64) * 1_000_000
+    cov = np.broadcast_to(np.eye(3), (n, 3, 3))
+    return ImuSamples(t_ns, rng.normal(size=(n, 3)), rng.normal(size=(n, 3)),
+                      omega_cov=cov * 1e-6, f_cov=cov * 1e-4)
+
+
+def best_of(fn, repeat, before=None):
+    best, out = float("inf"), None
+    for _ in range(repeat):
+        if before:
+            before()
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--messages", type=int, default=100_000)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--out", type=Path, default=None, help="also write the table to this file")
+    args = ap.parse_args(argv)
+    n = args.messages
+    imu = samples(n)
+    lines = [
+        f"# bagio throughput: {n} sensor_msgs/Imu messages (with covariances), best of {args.repeat}, messages/s",
+        f"# python {platform.python_version()}, numpy {np.__version__}, rosbags {version('rosbags')}, "
+        f"{platform.machine()} ({os.cpu_count()} cpu, shared: numbers vary with load)",
+        f"{'format':8} {'write':>10} {'read_all':>10} {'iter_blocks':>12} {'rosbags_deser':>14} {'MB':>6} equal",
+    ]
+    with tempfile.TemporaryDirectory() as tmp:
+        for storage in bagio.STORAGES:
+            path = Path(tmp) / ("b.bag" if storage == "ros1" else f"b_{storage}")
+
+            def remove(path=path):
+                if path.is_dir():
+                    shutil.rmtree(path)
+                elif path.exists():
+                    path.unlink()
+
+            t_w, _ = best_of(lambda path=path, storage=storage: bagio.write_imu_bag(path, imu, storage=storage),
+                             args.repeat, before=remove)
+            t_r, back = best_of(lambda path=path: bagio.read_imu(path), args.repeat)
+
+            def blocks(path=path):
+                with bagio.ImuBagReader(path) as r:
+                    return sum(len(b) for b in r.iter_blocks(8192))
+
+            t_b, nb = best_of(blocks, args.repeat)
+
+            def deser(path=path):
+                with AnyReader([path], default_typestore=bagio.jazzy_typestore()) as r:
+                    return sum(1 for c, _, raw in r.messages() if r.deserialize(raw, c.msgtype) is not None)
+
+            t_d, nd = best_of(deser, args.repeat)
+            size = sum(f.stat().st_size for f in ([path] if path.is_file() else path.iterdir())) / 1e6
+            equal = (nb == nd == n and np.array_equal(back.t_ns, imu.t_ns) and np.array_equal(back.f_b, imu.f_b)
+                     and np.array_equal(back.omega_cov, imu.omega_cov))
+            lines.append(f"{storage:8} {n / t_w:10.0f} {n / t_r:10.0f} {n / t_b:12.0f} {n / t_d:14.0f} "
+                         f"{size:6.1f} {equal}")
+    text = "\n".join(lines)
+    print(text)
+    if args.out:
+        args.out.write_text(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
