@@ -725,6 +725,12 @@ def read_odometry(path, topic: str | None = None) -> Odometry:
 # ------------------------------------------------------------------------------------------------
 # Writing
 # ------------------------------------------------------------------------------------------------
+def _log_times(t_ns: np.ndarray) -> np.ndarray:
+    """Default bag log times: the running maximum of the stamps (never backwards)."""
+    t_ns = np.asarray(t_ns, dtype=np.int64)
+    return np.maximum.accumulate(t_ns) if t_ns.size else t_ns
+
+
 @dataclass
 class _Conn:
     handle: object
@@ -737,7 +743,11 @@ class BagWriter:
     rosbag2 bags are directories (format version 9); a ROS 1 bag is a file whose name must end in
     ``.bag``.  The path must not exist.  Use as a context manager; the bag is finalised (index and
     metadata written) when the block exits, also on an exception, so what was written stays
-    readable.  Bag log times are the header stamps.  Repeated writes to a topic append.
+    readable.  Repeated writes to a topic append.
+
+    Bag log (receive) times default to the running maximum of the header stamps: equal to the
+    stamps when they increase, and never going backwards, so readers (which return messages in
+    log-time order) see the messages in the order written, stamp faults included.
     """
 
     def __init__(self, path, storage: str = "mcap", *, version: int = 9):
@@ -819,17 +829,20 @@ class BagWriter:
 
     def write_imu(self, samples: ImuSamples, topic: str = "/imu/data_raw",
                   log_time_ns: np.ndarray | None = None) -> None:
-        """Append ImuSamples as sensor_msgs/msg/Imu (log time = header stamp unless given)."""
+        """Append ImuSamples as sensor_msgs/msg/Imu (log times: see the class docstring, or given)."""
         conn = self._conn(topic, IMU_TYPE)
         datas = _encode(samples.t_ns, [samples.frame_id], _imu_to_f8(samples), self.wire)
-        self._write_serialised(conn, samples.t_ns if log_time_ns is None else np.asarray(log_time_ns), datas)
+        log = _log_times(samples.t_ns) if log_time_ns is None else np.asarray(log_time_ns, dtype=np.int64)
+        if log.shape != samples.t_ns.shape:
+            raise DataError(f"log_time_ns must have shape {samples.t_ns.shape}, got {log.shape}")
+        self._write_serialised(conn, log, datas)
 
     def write_temperature(self, samples: TemperatureSamples, topic: str = "/imu/temperature") -> None:
         """Append TemperatureSamples as sensor_msgs/msg/Temperature (deg C, variance)."""
         conn = self._conn(topic, TEMPERATURE_TYPE)
         f8 = np.column_stack([samples.temperature_c, samples.variance]) if len(samples) else np.zeros((0, 2))
         datas = _encode(samples.t_ns, [samples.frame_id], f8, self.wire)
-        self._write_serialised(conn, samples.t_ns, datas)
+        self._write_serialised(conn, _log_times(samples.t_ns), datas)
 
     def write_odometry(self, t_ns, p_n, q_nb, v_b, omega_b, topic: str = "/ground_truth/odometry",
                        frame_id: str = "odom", child_frame_id: str = "base_link",
@@ -854,7 +867,7 @@ class BagWriter:
             f8[:, sl] = a.reshape(n, -1)
         conn = self._conn(topic, ODOMETRY_TYPE)
         datas = _encode(t_ns, [frame_id, child_frame_id], f8, self.wire)
-        self._write_serialised(conn, t_ns.astype(np.int64), datas)
+        self._write_serialised(conn, _log_times(t_ns.astype(np.int64)), datas)
 
 
 def write_imu_bag(path, imu: ImuSamples, temperature: TemperatureSamples | None = None,
@@ -871,7 +884,7 @@ def write_imu_bag(path, imu: ImuSamples, temperature: TemperatureSamples | None 
             d_imu = _encode(imu.t_ns, [imu.frame_id], _imu_to_f8(imu), w.wire)
             f8 = np.column_stack([temperature.temperature_c, temperature.variance])
             d_tmp = _encode(temperature.t_ns, [temperature.frame_id], f8, w.wire)
-            t_all = np.concatenate([imu.t_ns, temperature.t_ns])
+            t_all = np.concatenate([_log_times(imu.t_ns), _log_times(temperature.t_ns)])
             order = np.argsort(t_all, kind="stable")
             n_imu = len(imu)
             datas = d_imu + d_tmp

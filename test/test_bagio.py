@@ -471,3 +471,15 @@ def test_bag_writer_refuses_existing_path_bad_storage_and_ros1_name_without_bag_
 def test_iter_blocks_rejects_a_nonpositive_block_size(generated):
     with ImuBagReader(generated["paths"]["mcap"]) as r, pytest.raises(DataError, match="block_size must be >= 1"):
         next(r.iter_blocks(0))
+
+
+@pytest.mark.parametrize("storage", FORMATS)
+def test_stamp_faults_survive_a_round_trip_in_written_order(tmp_path, storage):
+    imu = _imu(100, cov=False)
+    t = imu.t_ns.copy()
+    t[40], t[41] = t[41], t[40]  # backwards
+    t[60] = t[59]  # duplicate
+    imu = imu.with_values(t_ns=t)
+    back = read_imu(write_imu_bag(_bag_path(tmp_path, storage), imu, storage=storage))
+    np.testing.assert_array_equal(back.t_ns, t)
+    np.testing.assert_array_equal(back.f_b, imu.f_b)
