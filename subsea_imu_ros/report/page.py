@@ -1,0 +1,157 @@
+"""One self-contained HTML report page: headings, key/value blocks, tables, warnings, figures.
+
+Figures are rendered to PNG when added (the matplotlib Figure is then dropped), so a page can be
+written several ways without re-rendering: ``write(dir, embed=True)`` puts every image inside the
+HTML as a base64 ``data:`` URI (one file to e-mail or archive); ``embed=False`` writes
+``<name>.png`` files beside it and references them relatively.
+"""
+
+from __future__ import annotations
+
+import base64
+import datetime as _dt
+import html
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from .. import __version__
+from ..core.errors import DataError
+
+__all__ = ["ReportPage", "fmt", "PageImage"]
+
+_CSS = """
+body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;margin:1.5em auto;max-width:70em;
+     color:#222;padding:0 1em}
+h1{font-size:1.6em;margin-bottom:0.1em} h2{font-size:1.25em;border-bottom:1px solid #ccc;margin-top:1.6em}
+.sub{color:#666;margin-top:0}
+table{border-collapse:collapse;margin:0.6em 0;font-size:0.92em}
+th,td{border:1px solid #ccc;padding:0.25em 0.6em;text-align:right}
+th{background:#f0f3f7} td:first-child,th:first-child{text-align:left}
+caption{caption-side:top;text-align:left;color:#555;padding-bottom:0.3em}
+.warn{background:#fff4e0;border-left:4px solid #f0a020;padding:0.4em 0.8em;margin:0.4em 0}
+.ok{background:#eef8ee;border-left:4px solid #4a4;padding:0.4em 0.8em;margin:0.4em 0}
+figure{margin:1em 0} figure img{max-width:100%;border:1px solid #ddd}
+figcaption{color:#555;font-size:0.9em}
+dl.kv{display:grid;grid-template-columns:max-content auto;gap:0.15em 1em}
+dl.kv dt{color:#555} dl.kv dd{margin:0}
+footer{color:#888;font-size:0.85em;margin-top:2em;border-top:1px solid #ddd;padding-top:0.5em}
+"""
+
+
+def fmt(value, digits: int = 2) -> str:
+    """A table cell: None/NaN -> an em dash, floats with ``digits`` decimals, lists joined."""
+    if value is None:
+        return "—"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, (int,)) and not isinstance(value, bool):
+        return str(value)
+    if isinstance(value, float):
+        return "—" if not math.isfinite(value) else f"{value:.{digits}f}"
+    if isinstance(value, (list, tuple)):
+        return "(" + ", ".join(fmt(v, digits) for v in value) + ")"
+    try:
+        import numpy as np
+
+        if isinstance(value, np.generic):
+            return fmt(value.item(), digits)
+        if isinstance(value, np.ndarray):
+            return fmt(value.tolist(), digits)
+    except ImportError:  # pragma: no cover
+        pass
+    return str(value)
+
+
+@dataclass(frozen=True)
+class PageImage:
+    name: str  # file stem, [a-z0-9_-]
+    png: bytes
+    caption: str
+
+
+class ReportPage:
+    """Build an HTML page piece by piece; :meth:`write` it to a directory."""
+
+    def __init__(self, title: str, subtitle: str | None = None):
+        self.title = title
+        self.subtitle = subtitle
+        self._parts: list[str | PageImage] = []
+        self.images: list[PageImage] = []
+
+    # -- content ---------------------------------------------------------------------------------
+    def heading(self, text: str, level: int = 2) -> None:
+        anchor = re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-")
+        self._parts.append(f'<h{level} id="{anchor}">{html.escape(text)}</h{level}>')
+
+    def paragraph(self, text: str) -> None:
+        self._parts.append(f"<p>{html.escape(text)}</p>")
+
+    def key_values(self, pairs: list[tuple[str, object]]) -> None:
+        items = "".join(f"<dt>{html.escape(str(k))}</dt><dd>{html.escape(fmt(v, 3))}</dd>" for k, v in pairs)
+        self._parts.append(f'<dl class="kv">{items}</dl>')
+
+    def table(self, header: list[str], rows: list[list], caption: str | None = None, digits: int = 2) -> None:
+        head = "".join(f"<th>{html.escape(str(h))}</th>" for h in header)
+        body = "".join(
+            "<tr>" + "".join(f"<td>{html.escape(fmt(c, digits))}</td>" for c in row) + "</tr>" for row in rows
+        )
+        cap = f"<caption>{html.escape(caption)}</caption>" if caption else ""
+        self._parts.append(f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>")
+
+    def warnings(self, items: list[str], none_text: str = "No warnings.") -> None:
+        if not items:
+            self._parts.append(f'<div class="ok">{html.escape(none_text)}</div>')
+        for w in items:
+            self._parts.append(f'<div class="warn">{html.escape(str(w))}</div>')
+
+    def figure(self, name: str, fig, caption: str = "") -> PageImage:
+        """Render ``fig`` (a matplotlib Figure, or PNG bytes) now and place it here."""
+        from .mpl import png_bytes
+
+        if not re.fullmatch(r"[a-z0-9_-]+", name):
+            raise DataError(f"figure name {name!r} must be lower-case letters, digits, '_' or '-'")
+        if any(img.name == name for img in self.images):
+            raise DataError(f"figure name {name!r} used twice in one report")
+        png = fig if isinstance(fig, (bytes, bytearray)) else png_bytes(fig)
+        img = PageImage(name, bytes(png), caption)
+        self.images.append(img)
+        self._parts.append(img)
+        return img
+
+    # -- output ----------------------------------------------------------------------------------
+    def html(self, embed: bool = True) -> str:
+        out = []
+        for part in self._parts:
+            if isinstance(part, PageImage):
+                src = (
+                    "data:image/png;base64," + base64.b64encode(part.png).decode("ascii")
+                    if embed else f"{part.name}.png"
+                )
+                cap = f"<figcaption>{html.escape(part.caption)}</figcaption>" if part.caption else ""
+                out.append(f'<figure id="fig-{part.name}"><img src="{src}" alt="{html.escape(part.name)}">{cap}</figure>')
+            else:
+                out.append(part)
+        sub = f'<p class="sub">{html.escape(self.subtitle)}</p>' if self.subtitle else ""
+        stamp = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
+        return (
+            "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+            f"<title>{html.escape(self.title)}</title><style>{_CSS}</style></head><body>"
+            f"<h1>{html.escape(self.title)}</h1>{sub}\n" + "\n".join(out)
+            + f"\n<footer>subsea_imu_ros {html.escape(__version__)} · generated {stamp}</footer></body></html>\n"
+        )
+
+    def write(self, out_dir: str | Path, embed: bool = True, filename: str = "index.html") -> Path:
+        """Write the page (and, unless ``embed``, one PNG per figure) into ``out_dir``; returns the HTML path."""
+        out_dir = Path(out_dir)
+        try:
+            out_dir.mkdir(parents=True, exist_ok=True)
+            if not embed:
+                for img in self.images:
+                    (out_dir / f"{img.name}.png").write_bytes(img.png)
+            path = out_dir / filename
+            path.write_text(self.html(embed=embed), encoding="utf-8")
+        except OSError as err:
+            raise DataError(f"cannot write the report into {out_dir}: {err.strerror or err}") from err
+        return path
