@@ -1,0 +1,422 @@
+"""The IMU error model, its estimation from bench / multi-position data, and its application.
+
+Model (raw sensor axes -> calibrated IMU frame, SI):
+
+    f_cal     = M_a(T) (f_raw     - b_a(T))        M_a(T) = M_a diag(1 / (1 + s_a(T)))
+    omega_cal = M_g(T) (omega_raw - b_g(T))        b(T)   = b + db(T)
+
+``M`` (3x3) holds the scale factors (diagonal, ~1/scale) and the misalignment / non-orthogonality
+(off-diagonal, ~ angles in rad); ``b`` the bias in raw units (m/s^2, rad/s).  The optional
+temperature model (:class:`TemperatureModel`) gives the bias change ``db(T)`` and the relative
+scale change ``s(T)`` of each raw axis as polynomials in ``T - t_ref_c``, clamped to the fitted
+range (no extrapolation).  Without a temperature (or model) the model is used at its reference.
+
+Estimation:
+
+* :func:`fit_from_bench` -- bench sessions with a known reference per hold (tilt clamp, six
+  position, rate table): ``raw_mean = A ref + c`` by least squares (``core.bench``), ``M = A^-1``,
+  ``b = c``.  This is the Ferraris six-position solution when the holds are +-g on each axis.
+* :func:`fit_accelerometer_multiposition` -- no rig needed (Tedaldi et al. 2014): in every static
+  pose ``|M_a (f_k - b_a)| = g``; nonlinear least squares (scipy ``least_squares``) over the 9
+  unknowns of an upper-triangular ``M_a`` and ``b_a`` (the triangular form fixes the arbitrary
+  rotation: calibrated x = raw x direction, y in the raw x-y plane).  Needs >= 9 poses.
+* :func:`fit_gyroscope_known_rotations` -- Ferraris: bias-free integrated rate over motions of
+  known rotation vector (e.g. 360 deg hand turns about each axis): ``sum (omega_raw - b_g) dt =
+  A_g theta``, ``M_g = A_g^-1``.
+
+Covariances: :meth:`ImuCalibration.apply` fills ``f_cov`` / ``omega_cov`` from the white-noise
+densities of the noise model (per-sample variance ``N^2 fs`` on each raw axis, mapped through M);
+without a noise model the covariances are left unknown (None -> zeros on the wire).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .bench import SegmentMean, fit_linear_model
+from .errors import CalibrationError, DataError
+from .frames import NS_PER_S
+from .types import ImuSamples, TemperatureSamples
+
+__all__ = [
+    "TemperatureModel",
+    "NoiseModel",
+    "ImuCalibration",
+    "fit_from_bench",
+    "fit_accelerometer_multiposition",
+    "fit_gyroscope_known_rotations",
+    "fit_temperature_model",
+    "misalignment_deg",
+    "load_calibration",
+    "save_calibration",
+]
+
+
+def _vec3(x, name) -> np.ndarray:
+    a = np.asarray(x, dtype=np.float64)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise CalibrationError(f"{name} must be 3 finite numbers, got {x!r}")
+    a.setflags(write=False)
+    return a
+
+
+def _mat3(x, name) -> np.ndarray:
+    a = np.asarray(x, dtype=np.float64)
+    if a.shape != (3, 3) or not np.all(np.isfinite(a)):
+        raise CalibrationError(f"{name} must be a finite 3x3 matrix, got {x!r}")
+    if abs(np.linalg.det(a)) < 1e-12 * max(np.abs(a).max(), 1e-300) ** 3:
+        raise CalibrationError(f"{name} is singular")
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class TemperatureModel:
+    """Temperature dependence of one sensor triad.
+
+    t_ref_c : reference temperature, deg C.  bias_coeffs : (3, p+1) coefficients of
+    ``(T - t_ref_c)**0..p`` giving the raw bias change db(T) (m/s^2 or rad/s).  scale_coeffs :
+    (3, q+1) coefficients giving the relative scale change s(T) (dimensionless).  t_min_c/t_max_c:
+    fitted range, T is clamped to it.  hysteresis_bias (3,) / hysteresis_scale (3,): largest
+    difference between the up- and down-sweep fits over the common range (None if not measured).
+    """
+
+    t_ref_c: float
+    bias_coeffs: np.ndarray
+    scale_coeffs: np.ndarray
+    t_min_c: float
+    t_max_c: float
+    hysteresis_bias: np.ndarray | None = None
+    hysteresis_scale: np.ndarray | None = None
+
+    def __post_init__(self):
+        for name in ("bias_coeffs", "scale_coeffs"):
+            a = np.atleast_2d(np.asarray(getattr(self, name), dtype=np.float64))
+            if a.ndim != 2 or a.shape[0] != 3 or a.shape[1] < 1 or not np.all(np.isfinite(a)):
+                raise CalibrationError(f"temperature {name} must be 3 rows of >= 1 finite numbers")
+            object.__setattr__(self, name, a)
+        for name in ("hysteresis_bias", "hysteresis_scale"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, _vec3(getattr(self, name), f"temperature {name}"))
+        if not (np.isfinite(self.t_ref_c) and np.isfinite(self.t_min_c) and np.isfinite(self.t_max_c)):
+            raise CalibrationError("temperature model temperatures must be finite")
+        if self.t_max_c < self.t_min_c:
+            raise CalibrationError("temperature model t_max_c is below t_min_c")
+
+    def _powers(self, temperature_c, order):
+        tau = np.clip(np.asarray(temperature_c, dtype=np.float64), self.t_min_c, self.t_max_c) - self.t_ref_c
+        return tau[..., None] ** np.arange(order)
+
+    def bias(self, temperature_c) -> np.ndarray:
+        """db(T): (..., 3) for T of shape (...)."""
+        return self._powers(temperature_c, self.bias_coeffs.shape[1]) @ self.bias_coeffs.T
+
+    def scale(self, temperature_c) -> np.ndarray:
+        """s(T): (..., 3) relative scale change."""
+        return self._powers(temperature_c, self.scale_coeffs.shape[1]) @ self.scale_coeffs.T
+
+
+@dataclass(frozen=True, eq=False)
+class NoiseModel:
+    """Noise parameters of the six raw axes (from Allan deviation), SI.
+
+    gyro_white_density (3,) rad/s/sqrt(Hz) (ARW); accel_white_density (3,) m/s^2/sqrt(Hz) (VRW);
+    gyro_bias_instability (3,) rad/s; accel_bias_instability (3,) m/s^2;
+    gyro_rate_random_walk (3,) rad/s/sqrt(s); accel_rate_random_walk (3,) m/s^2/sqrt(s).
+    """
+
+    gyro_white_density: np.ndarray
+    accel_white_density: np.ndarray
+    gyro_bias_instability: np.ndarray
+    accel_bias_instability: np.ndarray
+    gyro_rate_random_walk: np.ndarray
+    accel_rate_random_walk: np.ndarray
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            v = _vec3(getattr(self, f.name), f"noise {f.name}")
+            if np.any(v < 0):
+                raise CalibrationError(f"noise {f.name} must be >= 0")
+            object.__setattr__(self, f.name, v)
+
+
+@dataclass(frozen=True, eq=False)
+class ImuCalibration:
+    """A complete IMU calibration (see module docstring for the model).
+
+    b_a (3,) m/s^2, M_a (3, 3); b_g (3,) rad/s, M_g (3, 3); temperature_a / temperature_g:
+    optional :class:`TemperatureModel`; noise: optional :class:`NoiseModel`; sensor: dict
+    (``model``, ``serial``, free text); created: ISO-8601 UTC string; provenance: dict section ->
+    {"source": str, "date": str} for "accelerometer", "gyroscope", "temperature.accelerometer",
+    "temperature.gyroscope", "noise".
+    """
+
+    b_a: np.ndarray
+    M_a: np.ndarray
+    b_g: np.ndarray
+    M_g: np.ndarray
+    temperature_a: TemperatureModel | None = None
+    temperature_g: TemperatureModel | None = None
+    noise: NoiseModel | None = None
+    sensor: dict = field(default_factory=dict)
+    created: str = ""
+    provenance: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        object.__setattr__(self, "b_a", _vec3(self.b_a, "accelerometer bias"))
+        object.__setattr__(self, "b_g", _vec3(self.b_g, "gyroscope bias"))
+        object.__setattr__(self, "M_a", _mat3(self.M_a, "accelerometer matrix"))
+        object.__setattr__(self, "M_g", _mat3(self.M_g, "gyroscope matrix"))
+
+    @classmethod
+    def identity(cls) -> ImuCalibration:
+        """No correction: zero biases, identity matrices, no temperature or noise model."""
+        return cls(np.zeros(3), np.eye(3), np.zeros(3), np.eye(3), provenance={})
+
+    def replace(self, **changes) -> ImuCalibration:
+        return dataclasses.replace(self, **changes)
+
+    # -- application ------------------------------------------------------------------------------
+    @staticmethod
+    def _temperature_at(imu: ImuSamples, temperature_c) -> np.ndarray | None:
+        if temperature_c is None:
+            return None
+        if isinstance(temperature_c, TemperatureSamples):
+            if len(temperature_c) == 0:
+                return None
+            return temperature_c.interpolate(imu.t_ns)
+        t = np.asarray(temperature_c, dtype=np.float64)
+        if t.ndim == 0:
+            t = np.full(len(imu), float(t))
+        if t.shape != (len(imu),):
+            raise DataError(f"temperature must be a scalar or {len(imu)} values, got shape {t.shape}")
+        if not np.all(np.isfinite(t)):
+            raise DataError("temperature contains NaN or Inf")
+        return t
+
+    @staticmethod
+    def _correct(raw, b, M, model: TemperatureModel | None, temp):
+        if model is None or temp is None:
+            return (raw - b) @ M.T
+        return ((raw - b - model.bias(temp)) / (1.0 + model.scale(temp))) @ M.T
+
+    def apply(self, imu: ImuSamples, temperature_c=None) -> ImuSamples:
+        """Calibrated copy of ``imu`` (same stamps and frame).
+
+        temperature_c: None, a scalar, (n,) deg C per sample, or :class:`TemperatureSamples`
+        (linearly interpolated to the IMU stamps, held at the ends).  Covariances are filled from
+        the noise model (see module docstring) or left as they were if there is none.
+        """
+        temp = self._temperature_at(imu, temperature_c)
+        f = self._correct(imu.f_b, self.b_a, self.M_a, self.temperature_a, temp)
+        w = self._correct(imu.omega_b, self.b_g, self.M_g, self.temperature_g, temp)
+        changes = {"f_b": f, "omega_b": w}
+        if self.noise is not None and len(imu) >= 2:
+            fs = imu.sample_rate_hz()
+            if np.isfinite(fs) and fs > 0:
+                cov_f = self.M_a @ np.diag(self.noise.accel_white_density**2 * fs) @ self.M_a.T
+                cov_w = self.M_g @ np.diag(self.noise.gyro_white_density**2 * fs) @ self.M_g.T
+                changes["f_cov"] = np.broadcast_to(cov_f, (len(imu), 3, 3))
+                changes["omega_cov"] = np.broadcast_to(cov_w, (len(imu), 3, 3))
+        return imu.with_values(**changes)
+
+
+# -- estimation -----------------------------------------------------------------------------------
+def misalignment_deg(M: np.ndarray) -> np.ndarray:
+    """Small-angle misalignment of a calibration matrix: off-diagonals of ``diag(M)^-1 M``, deg."""
+    M = np.asarray(M, dtype=np.float64)
+    N = M / np.diag(M)[:, None]
+    return np.degrees(N - np.diag(np.diag(N)))
+
+
+def fit_from_bench(means: list[SegmentMean]) -> dict:
+    """Accelerometer and gyro (bias, matrix) from bench segment means with known references.
+
+    Returns ``{"b_a", "M_a", "b_g", "M_g", "accel_fit", "gyro_fit"}`` (fits are
+    :class:`core.bench.LinearModelFit`).  Accelerometer: static holds only (``omega_ref = 0``);
+    gyro: all holds.  A triad without any excited input keeps identity / zero bias from the data
+    it has (gyro: the static mean is still its bias).
+    """
+    if not means:
+        raise CalibrationError("no bench segments to fit")
+    static = [m for m in means if not np.any(m.omega_ref_b != 0.0)]
+    if len(static) < 2:
+        raise CalibrationError(f"need >= 2 static holds for the accelerometer, got {len(static)}")
+    fa = fit_linear_model([m.f_ref_b for m in static], [m.f_mean_b for m in static])
+    fg = fit_linear_model([m.omega_ref_b for m in means], [m.omega_mean_b for m in means])
+    return {
+        "b_a": fa.c, "M_a": np.linalg.inv(fa.A), "b_g": fg.c, "M_g": np.linalg.inv(fg.A),
+        "accel_fit": fa, "gyro_fit": fg,
+    }
+
+
+def _ellipsoid_start(f: np.ndarray, g: float):
+    """Axis-aligned ellipsoid through the pose means (linear LS): start values for b and diag(M)."""
+    X = np.column_stack([f**2, f])
+    coef, *_ = np.linalg.lstsq(X, np.ones(len(f)), rcond=None)
+    a, d = coef[:3], coef[3:]
+    if np.any(a <= 0):
+        b0 = f.mean(axis=0)
+        r = np.linalg.norm(f - b0, axis=1).mean()
+        return b0, np.full(3, g / r)
+    b0 = -d / (2 * a)
+    G = 1.0 + np.sum(a * b0**2)
+    return b0, g * np.sqrt(a / G)
+
+
+def fit_accelerometer_multiposition(f_means, gravity_mps2: float):
+    """Tedaldi multi-position accelerometer calibration: ``|M_a (f_k - b_a)| = g`` for every pose.
+
+    f_means : (k, 3) raw static means (any unit), k >= 9 well-spread poses.
+    Returns ``(b_a (3,), M_a (3, 3) upper triangular, residuals_mps2 (k,))``.
+    """
+    from scipy.optimize import least_squares
+
+    f = np.asarray(f_means, dtype=np.float64).reshape(-1, 3)
+    if f.shape[0] < 9:
+        raise CalibrationError(f"multi-position calibration needs >= 9 static poses, got {f.shape[0]}")
+    g = float(gravity_mps2)
+    b0, s0 = _ellipsoid_start(f, g)
+    iu = np.triu_indices(3)
+
+    def unpack(p):
+        M = np.zeros((3, 3))
+        M[iu] = p[:6]
+        return M, p[6:]
+
+    def resid(p):
+        M, b = unpack(p)
+        return np.linalg.norm((f - b) @ M.T, axis=1) - g
+
+    M0 = np.diag(s0)
+    p0 = np.r_[M0[iu], b0]
+    sol = least_squares(resid, p0, x_scale="jac", method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    M, b = unpack(sol.x)
+    if np.any(np.diag(M) < 0):  # the sign-flipped solution fits equally; keep positive scales
+        S = np.diag(np.sign(np.diag(M)))
+        M = S @ M
+    return b, M, resid(np.r_[M[iu], b])
+
+
+def fit_gyroscope_known_rotations(motions, rotvecs_rad, b_g) -> tuple[np.ndarray, np.ndarray]:
+    """Ferraris gyro calibration from motions of known rotation.
+
+    motions : list of ImuSamples (raw), each one motion (e.g. a 360 deg turn about one axis);
+    rotvecs_rad : (k, 3) the known rotation of each motion about the calibrated axes, rad
+    (e.g. -2 pi e_x for a clockwise turn about x); b_g : (3,) raw gyro bias.  k >= 3 spanning 3-D.
+    The rate is integrated with the trapezoid rule on the header stamps.
+    Returns ``(M_g (3, 3), integrated (k, 3) raw-unit integrals)``.
+    """
+    theta = np.asarray(rotvecs_rad, dtype=np.float64).reshape(-1, 3)
+    if len(motions) != theta.shape[0] or theta.shape[0] < 3:
+        raise CalibrationError("need >= 3 motions, each with its known rotation vector")
+    W = np.array([_integrate(m, b_g) for m in motions])  # (k, 3) rows: A_g theta_k
+    if np.linalg.matrix_rank(theta) < 3:
+        raise CalibrationError("known rotations do not span three axes")
+    At, *_ = np.linalg.lstsq(theta, W, rcond=None)  # W = theta A^T
+    return np.linalg.inv(At.T), W
+
+
+def _integrate(imu: ImuSamples, b) -> np.ndarray:
+    if len(imu) < 2:
+        raise CalibrationError("a motion needs at least 2 samples")
+    dt = np.diff(imu.t_ns) / NS_PER_S
+    w = imu.omega_b - np.asarray(b)
+    return np.sum(0.5 * (w[1:] + w[:-1]) * dt[:, None], axis=0)
+
+
+def fit_temperature_model(
+    means: list[SegmentMean],
+    quantity: str,
+    b: np.ndarray,
+    M: np.ndarray,
+    *,
+    t_ref_c: float,
+    bias_degree: int = 2,
+    scale_degree: int = 1,
+) -> TemperatureModel:
+    """Fit db(T) and s(T) of one triad from a temperature sweep (static or rate holds at known T).
+
+    For raw axis i and hold k: ``raw_ki - b_i - u_ki = sum_p c_p tau^p + u_ki sum_q d_q tau^q`` with
+    ``u = M^-1 ref`` (the bias-free raw input the base calibration predicts) and tau = T - t_ref_c.
+    The scale terms need the input of an axis to vary at several temperatures (e.g. +-g poses);
+    where it does not, the scale coefficients of that axis are 0 and its bias absorbs the rest.
+    Hysteresis: the same fit on up-sweep and on down-sweep holds separately (hold order in time,
+    direction of the temperature change), largest difference over the common range.
+    """
+    if quantity not in ("accel", "gyro"):
+        raise CalibrationError(f"quantity must be 'accel' or 'gyro', got {quantity!r}")
+    ms = [m for m in means if m.temperature_c is not None]
+    if len(ms) < bias_degree + 2:
+        raise CalibrationError(f"temperature fit of degree {bias_degree} needs >= {bias_degree + 2} holds with a temperature")
+    ms.sort(key=lambda m: m.t0_s)
+    T = np.array([m.temperature_c for m in ms])
+    ref = np.array([m.f_ref_b if quantity == "accel" else m.omega_ref_b for m in ms])
+    raw = np.array([m.f_mean_b if quantity == "accel" else m.omega_mean_b for m in ms])
+    u = ref @ np.linalg.inv(M).T
+    y = raw - np.asarray(b) - u
+
+    def solve(sel):
+        bc = np.zeros((3, bias_degree + 1))
+        sc = np.zeros((3, scale_degree + 1))
+        tau = T[sel] - t_ref_c
+        for i in range(3):
+            cols = [tau**p for p in range(bias_degree + 1)]
+            ui = u[sel, i]
+            scale_ok = np.ptp(ui) > 1e-6 * max(np.max(np.abs(ui)), 1e-300)
+            if scale_ok:
+                cols += [ui * tau**q for q in range(scale_degree + 1)]
+            X = np.column_stack(cols)
+            if np.linalg.matrix_rank(X) < X.shape[1]:
+                if not scale_ok:
+                    raise CalibrationError(f"temperature sweep cannot determine the {quantity} bias polynomial")
+                X = X[:, : bias_degree + 1]
+                scale_ok = False
+            coef, *_ = np.linalg.lstsq(X, y[sel, i], rcond=None)
+            bc[i] = coef[: bias_degree + 1]
+            if scale_ok:
+                sc[i] = coef[bias_degree + 1 :]
+        return bc, sc
+
+    bc, sc = solve(np.ones(len(ms), bool))
+    # hysteresis: direction of each hold's temperature change
+    dT = np.diff(T)
+    direction = np.sign(np.r_[dT[:1], dT]) if len(T) > 1 else np.zeros(1)
+    hyst_b = hyst_s = None
+    up, down = direction > 0, direction < 0
+    try:
+        if up.sum() >= bias_degree + 2 and down.sum() >= bias_degree + 2:
+            bu, su = solve(up)
+            bd, sd = solve(down)
+            lo, hi = max(T[up].min(), T[down].min()), min(T[up].max(), T[down].max())
+            if hi > lo:
+                grid = np.linspace(lo, hi, 50) - t_ref_c
+                pb = grid[:, None] ** np.arange(bias_degree + 1)
+                ps = grid[:, None] ** np.arange(scale_degree + 1)
+                hyst_b = np.max(np.abs(pb @ (bu - bd).T), axis=0)
+                hyst_s = np.max(np.abs(ps @ (su - sd).T), axis=0)
+    except CalibrationError:
+        hyst_b = hyst_s = None
+    return TemperatureModel(
+        t_ref_c=float(t_ref_c), bias_coeffs=bc, scale_coeffs=sc,
+        t_min_c=float(T.min()), t_max_c=float(T.max()),
+        hysteresis_bias=hyst_b, hysteresis_scale=hyst_s,
+    )
+
+
+# -- file I/O lives in calibration_file.py; re-exported here as the agreed interface --------------
+def load_calibration(path) -> ImuCalibration:
+    """Load and validate a calibration YAML file (see ``msg_conventions/calibration_file.md``)."""
+    from .calibration_file import load_calibration as _load
+
+    return _load(path)
+
+
+def save_calibration(cal: ImuCalibration, path) -> None:
+    """Write ``cal`` as a calibration YAML file (schema ``subsea_imu_ros/calibration/1``)."""
+    from .calibration_file import save_calibration as _save
+
+    _save(cal, path)

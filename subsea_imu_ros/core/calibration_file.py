@@ -1,0 +1,255 @@
+"""The calibration file: one versioned YAML format, ``schema: subsea_imu_ros/calibration/1``.
+
+Documented field by field in ``msg_conventions/calibration_file.md``.  Loaded with
+``yaml.safe_load`` and validated strictly: every missing, mistyped, out-of-range or unknown field
+raises :class:`CalibrationError` naming the field (``accelerometer.bias_mps2``).  SI units, named in
+the keys.  Every section carries the ``source`` (how the numbers were obtained) and the ``date``
+(ISO-8601) of its numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .calibration import ImuCalibration, NoiseModel, TemperatureModel
+from .errors import CalibrationError
+
+__all__ = ["SCHEMA", "load_calibration", "save_calibration", "calibration_to_dict", "calibration_from_dict"]
+
+SCHEMA = "subsea_imu_ros/calibration/1"
+
+_TOP = {"schema", "sensor", "created", "accelerometer", "gyroscope", "temperature", "noise"}
+_TRIAD = {
+    "accelerometer": ("bias_mps2", "matrix", "source", "date"),
+    "gyroscope": ("bias_radps", "matrix", "source", "date"),
+}
+_TEMP = ("t_ref_c", "t_min_c", "t_max_c", "bias_coeffs", "scale_coeffs", "hysteresis_bias", "hysteresis_scale",
+         "source", "date")
+_NOISE = {
+    "accelerometer": ("white_density_mps2_per_rthz", "bias_instability_mps2", "rate_random_walk_mps2_per_rts"),
+    "gyroscope": ("white_density_radps_per_rthz", "bias_instability_radps", "rate_random_walk_radps_per_rts"),
+}
+_NOISE_ALL = ("source", "date", "accelerometer", "gyroscope")
+_SENSOR = ("model", "serial", "notes")
+
+
+# -- writing --------------------------------------------------------------------------------------
+def _lst(a) -> list:
+    return np.asarray(a, dtype=np.float64).tolist()
+
+
+def _prov(cal: ImuCalibration, key: str) -> tuple[str, str]:
+    p = cal.provenance.get(key, {}) if cal.provenance else {}
+    return str(p.get("source", "unknown")), str(p.get("date", cal.created or "unknown"))
+
+
+def _temp_dict(m: TemperatureModel, src: tuple[str, str]) -> dict:
+    return {
+        "t_ref_c": float(m.t_ref_c), "t_min_c": float(m.t_min_c), "t_max_c": float(m.t_max_c),
+        "bias_coeffs": _lst(m.bias_coeffs), "scale_coeffs": _lst(m.scale_coeffs),
+        "hysteresis_bias": None if m.hysteresis_bias is None else _lst(m.hysteresis_bias),
+        "hysteresis_scale": None if m.hysteresis_scale is None else _lst(m.hysteresis_scale),
+        "source": src[0], "date": src[1],
+    }
+
+
+def calibration_to_dict(cal: ImuCalibration) -> dict:
+    """The YAML document of ``cal`` as plain Python types."""
+    sa, sg = _prov(cal, "accelerometer"), _prov(cal, "gyroscope")
+    doc = {
+        "schema": SCHEMA,
+        "sensor": {"model": str(cal.sensor.get("model", "unknown")), "serial": str(cal.sensor.get("serial", "")),
+                   "notes": str(cal.sensor.get("notes", ""))},
+        "created": cal.created or "unknown",
+        "accelerometer": {"bias_mps2": _lst(cal.b_a), "matrix": _lst(cal.M_a), "source": sa[0], "date": sa[1]},
+        "gyroscope": {"bias_radps": _lst(cal.b_g), "matrix": _lst(cal.M_g), "source": sg[0], "date": sg[1]},
+        "temperature": None,
+        "noise": None,
+    }
+    if cal.temperature_a is not None or cal.temperature_g is not None:
+        doc["temperature"] = {
+            "accelerometer": None if cal.temperature_a is None
+            else _temp_dict(cal.temperature_a, _prov(cal, "temperature.accelerometer")),
+            "gyroscope": None if cal.temperature_g is None
+            else _temp_dict(cal.temperature_g, _prov(cal, "temperature.gyroscope")),
+        }
+    if cal.noise is not None:
+        n = cal.noise
+        sn = _prov(cal, "noise")
+        doc["noise"] = {
+            "source": sn[0], "date": sn[1],
+            "accelerometer": {"white_density_mps2_per_rthz": _lst(n.accel_white_density),
+                              "bias_instability_mps2": _lst(n.accel_bias_instability),
+                              "rate_random_walk_mps2_per_rts": _lst(n.accel_rate_random_walk)},
+            "gyroscope": {"white_density_radps_per_rthz": _lst(n.gyro_white_density),
+                          "bias_instability_radps": _lst(n.gyro_bias_instability),
+                          "rate_random_walk_radps_per_rts": _lst(n.gyro_rate_random_walk)},
+        }
+    return doc
+
+
+def save_calibration(cal: ImuCalibration, path) -> None:
+    """Write ``cal`` to ``path`` (YAML, numbers with full float precision: repr round-trips)."""
+    import yaml
+
+    text = (
+        "# subsea_imu_ros IMU calibration -- format: msg_conventions/calibration_file.md\n"
+        "# f_cal = M_a (f_raw - b_a(T)),  omega_cal = M_g (omega_raw - b_g(T)); SI units\n"
+        + yaml.safe_dump(calibration_to_dict(cal), sort_keys=False, default_flow_style=None, width=120)
+    )
+    try:
+        Path(path).write_text(text)
+    except OSError as err:
+        raise CalibrationError(f"cannot write calibration file {path}: {err.strerror}") from err
+
+
+# -- reading --------------------------------------------------------------------------------------
+def _keys(d, allowed, where, required=None):
+    if not isinstance(d, dict):
+        raise CalibrationError(f"field '{where}' must be a mapping, got {type(d).__name__}")
+    required = allowed if required is None else required
+    missing = [k for k in required if k not in d]
+    if missing:
+        raise CalibrationError(f"missing field '{where}.{missing[0]}'" if where else f"missing field '{missing[0]}'")
+    extra = sorted(str(k) for k in d if k not in allowed)
+    if extra:
+        raise CalibrationError(f"unknown field '{where + '.' if where else ''}{extra[0]}'")
+
+
+def _num(x, where) -> float:
+    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+        raise CalibrationError(f"field '{where}' must be a finite number, got {x!r}")
+    return float(x)
+
+
+def _str(x, where) -> str:
+    if not isinstance(x, str):
+        raise CalibrationError(f"field '{where}' must be a string, got {x!r}")
+    return x
+
+
+def _vector(x, where, n=3) -> np.ndarray:
+    if not isinstance(x, list) or len(x) != n:
+        raise CalibrationError(f"field '{where}' must be a list of {n} numbers, got {x!r}")
+    return np.array([_num(v, f"{where}[{i}]") for i, v in enumerate(x)])
+
+
+def _matrix(x, where, rows=3, cols=3) -> np.ndarray:
+    if not isinstance(x, list) or len(x) != rows:
+        raise CalibrationError(f"field '{where}' must be a list of {rows} rows, got {x!r}")
+    out = []
+    for i, r in enumerate(x):
+        if cols is None:
+            if not isinstance(r, list) or len(r) < 1:
+                raise CalibrationError(f"field '{where}[{i}]' must be a non-empty list of numbers, got {r!r}")
+            if out and len(r) != len(out[0]):
+                raise CalibrationError(f"field '{where}[{i}]' has {len(r)} numbers, row 0 has {len(out[0])}")
+            out.append(_vector(r, f"{where}[{i}]", len(r)))
+        else:
+            out.append(_vector(r, f"{where}[{i}]", cols))
+    return np.array(out)
+
+
+def _temp_model(d, where) -> TemperatureModel:
+    _keys(d, _TEMP, where)
+    hb = None if d["hysteresis_bias"] is None else _vector(d["hysteresis_bias"], f"{where}.hysteresis_bias")
+    hs = None if d["hysteresis_scale"] is None else _vector(d["hysteresis_scale"], f"{where}.hysteresis_scale")
+    _str(d["source"], f"{where}.source")
+    _str(d["date"], f"{where}.date")
+    t_min, t_max = _num(d["t_min_c"], f"{where}.t_min_c"), _num(d["t_max_c"], f"{where}.t_max_c")
+    if t_max < t_min:
+        raise CalibrationError(f"field '{where}.t_max_c' ({t_max}) is below t_min_c ({t_min})")
+    return TemperatureModel(
+        t_ref_c=_num(d["t_ref_c"], f"{where}.t_ref_c"),
+        bias_coeffs=_matrix(d["bias_coeffs"], f"{where}.bias_coeffs", cols=None),
+        scale_coeffs=_matrix(d["scale_coeffs"], f"{where}.scale_coeffs", cols=None),
+        t_min_c=t_min, t_max_c=t_max, hysteresis_bias=hb, hysteresis_scale=hs,
+    )
+
+
+def calibration_from_dict(doc, name: str = "calibration") -> ImuCalibration:
+    """Validate a parsed YAML document and build the :class:`ImuCalibration` (errors name the field)."""
+    try:
+        return _from_dict(doc)
+    except CalibrationError as err:
+        raise CalibrationError(f"{name}: {err}") from None
+
+
+def _from_dict(doc) -> ImuCalibration:
+    if not isinstance(doc, dict):
+        raise CalibrationError("not a calibration file (top level must be a mapping)")
+    if "schema" not in doc:
+        raise CalibrationError("missing field 'schema'")
+    if doc["schema"] != SCHEMA:
+        raise CalibrationError(f"field 'schema' must be {SCHEMA!r}, got {doc['schema']!r}")
+    _keys(doc, _TOP, "")
+    _keys(doc["sensor"], _SENSOR, "sensor")
+    sensor = {k: _str(doc["sensor"][k], f"sensor.{k}") for k in _SENSOR}
+    created = _str(doc["created"], "created")
+    prov = {}
+    triads = {}
+    for sec, (bkey, mkey, *_rest) in _TRIAD.items():
+        d = doc[sec]
+        _keys(d, _TRIAD[sec], sec)
+        b = _vector(d[bkey], f"{sec}.{bkey}")
+        M = _matrix(d[mkey], f"{sec}.{mkey}")
+        if abs(np.linalg.det(M)) < 1e-12 * max(np.abs(M).max(), 1e-300) ** 3:
+            raise CalibrationError(f"field '{sec}.{mkey}' is singular")
+        prov[sec] = {"source": _str(d["source"], f"{sec}.source"), "date": _str(d["date"], f"{sec}.date")}
+        triads[sec] = (b, M)
+    temp = {"accelerometer": None, "gyroscope": None}
+    if doc["temperature"] is not None:
+        _keys(doc["temperature"], ("accelerometer", "gyroscope"), "temperature")
+        for sec in temp:
+            d = doc["temperature"][sec]
+            if d is not None:
+                temp[sec] = _temp_model(d, f"temperature.{sec}")
+                prov[f"temperature.{sec}"] = {"source": d["source"], "date": d["date"]}
+    noise = None
+    if doc["noise"] is not None:
+        nd = doc["noise"]
+        _keys(nd, _NOISE_ALL, "noise")
+        prov["noise"] = {"source": _str(nd["source"], "noise.source"), "date": _str(nd["date"], "noise.date")}
+        vals = {}
+        for sec, keys in _NOISE.items():
+            _keys(nd[sec], keys, f"noise.{sec}")
+            for k in keys:
+                v = _vector(nd[sec][k], f"noise.{sec}.{k}")
+                if np.any(v < 0):
+                    raise CalibrationError(f"field 'noise.{sec}.{k}' must be >= 0, got {nd[sec][k]!r}")
+                vals[(sec, k)] = v
+        a, g = _NOISE["accelerometer"], _NOISE["gyroscope"]
+        noise = NoiseModel(
+            gyro_white_density=vals[("gyroscope", g[0])], accel_white_density=vals[("accelerometer", a[0])],
+            gyro_bias_instability=vals[("gyroscope", g[1])], accel_bias_instability=vals[("accelerometer", a[1])],
+            gyro_rate_random_walk=vals[("gyroscope", g[2])], accel_rate_random_walk=vals[("accelerometer", a[2])],
+        )
+    return ImuCalibration(
+        b_a=triads["accelerometer"][0], M_a=triads["accelerometer"][1],
+        b_g=triads["gyroscope"][0], M_g=triads["gyroscope"][1],
+        temperature_a=temp["accelerometer"], temperature_g=temp["gyroscope"], noise=noise,
+        sensor=sensor, created=created, provenance=prov,
+    )
+
+
+def load_calibration(path) -> ImuCalibration:
+    """Read, ``yaml.safe_load`` and validate a calibration file; CalibrationError on any problem."""
+    import yaml
+
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except FileNotFoundError:
+        raise CalibrationError(f"calibration file not found: {p}") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise CalibrationError(f"cannot read calibration file {p}: {err}") from None
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise CalibrationError(f"{p}: not valid YAML{where}") from None
+    return calibration_from_dict(doc, str(p))
