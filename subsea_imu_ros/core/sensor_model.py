@@ -1,0 +1,398 @@
+"""IMU error model applied to a simulated truth (ROS-free).
+
+Convention -- the inverse of the calibration model ``f_cal = M_a (f_raw - b_a(T))``::
+
+    raw = K(T) @ true + b + c_b (T - T_ref) + h * m(t) + d(t) + w       (then saturate, quantise)
+    K(T) = diag(1 + s + c_s (T - T_ref)) @ (I + N),      M = K(T_ref)^-1
+
+per triad (accelerometer: ``f``, m/s^2; gyro: ``omega``, rad/s), where
+
+* ``b``: turn-on bias (drawn per axis from N(0, bias_sigma^2) unless given), SI units;
+* ``c_b``: bias temperature coefficient (SI per °C), ``c_s``: scale temperature coefficient (1/°C);
+* ``s``: scale factor error (fraction), ``N``: misalignment (3x3, zero diagonal, rad);
+* ``m(t)``: hysteresis memory in [-1, 1] (moves toward +1 while warming, -1 while cooling, over
+  ``hysteresis_width_c`` degrees), ``h`` its bias amplitude;
+* ``d(t)``: bias instability, a first-order Gauss-Markov process (steady-state std
+  ``bias_instability``, correlation time ``bias_correlation_time_s``) plus a random walk
+  (``random_walk``, SI/s/sqrt(Hz));
+* ``w``: white noise of density ``noise_density`` (SI/sqrt(Hz)); per-sample std
+  ``noise_density * sqrt(rate_hz)``, so its Allan deviation is ``noise_density / sqrt(tau)``;
+* saturation clips to ``±range``; quantisation rounds to multiples of ``resolution``.
+
+Timing: each sample is taken at its nominal time plus Gaussian jitter (``jitter_std_s``, clipped
+to ±0.4 period) and *stamped with that actual time*; a fraction ``drop_probability`` of samples
+is lost.  Temperature is published at ``temperature_rate_hz`` with noise and resolution.
+
+Every realised value goes into :meth:`SensorRealization.to_json` (the sidecar ``sensor`` block).
+Random draws use ``numpy.random.Generator`` streams spawned from one seed, one stream per error
+term, so switching one term off does not change the others.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields, replace
+
+import numpy as np
+
+from .errors import ConfigError
+from .frames import DEG, NS_PER_S, STANDARD_GRAVITY_MPS2
+from .types import ImuSamples, TemperatureSamples
+
+__all__ = [
+    "TriadErrors",
+    "SensorModel",
+    "SensorRealization",
+    "PRESETS",
+    "preset",
+    "MICRO_G",
+    "MILLI_G",
+]
+
+MILLI_G = 1e-3 * STANDARD_GRAVITY_MPS2
+MICRO_G = 1e-6 * STANDARD_GRAVITY_MPS2
+_TRIAD_STREAMS = ("bias", "scale", "misalign", "temp", "hysteresis", "drift", "noise")
+_COMMON_STREAMS = ("timing", "temperature")
+
+
+@dataclass(frozen=True)
+class TriadErrors:
+    """Error parameters of one sensor triad, SI units (accel m/s^2, gyro rad/s).
+
+    ``bias``, ``scale`` (fractions) and ``misalignment`` (3x3 rad, diagonal ignored) override the
+    random draws when given; ``range`` / ``resolution`` of None mean unlimited / continuous.
+    """
+
+    noise_density: float = 0.0
+    bias_sigma: float = 0.0
+    bias_instability: float = 0.0
+    bias_correlation_time_s: float = 100.0
+    random_walk: float = 0.0
+    scale_sigma: float = 0.0
+    misalignment_sigma_rad: float = 0.0
+    bias_temp_coeff_sigma: float = 0.0
+    scale_temp_coeff_sigma: float = 0.0
+    hysteresis: float = 0.0
+    range: float | None = None
+    resolution: float | None = None
+    bias: tuple[float, float, float] | None = None
+    scale: tuple[float, float, float] | None = None
+    misalignment: tuple[tuple[float, float, float], ...] | None = None
+    bias_temp_coeff: tuple[float, float, float] | None = None
+    scale_temp_coeff: tuple[float, float, float] | None = None
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, float | int) and not isinstance(v, bool):
+                if not math.isfinite(v) or v < 0:
+                    raise ConfigError(f"sensor parameter {f.name} must be finite and >= 0, got {v!r}")
+        if self.bias_correlation_time_s <= 0:
+            raise ConfigError("bias_correlation_time_s must be > 0")
+        if self.range is not None and self.range <= 0:
+            raise ConfigError("range must be > 0 (or None for unlimited)")
+        if self.resolution is not None and self.resolution <= 0:
+            raise ConfigError("resolution must be > 0 (or None for continuous)")
+
+
+@dataclass(frozen=True)
+class SensorModel:
+    """A complete IMU error model (see module docstring); presets via :func:`preset`."""
+
+    name: str = "custom"
+    gyro: TriadErrors = field(default_factory=TriadErrors)
+    accel: TriadErrors = field(default_factory=TriadErrors)
+    jitter_std_s: float = 0.0
+    drop_probability: float = 0.0
+    reference_temperature_c: float = 25.0
+    hysteresis_width_c: float = 5.0
+    temperature_rate_hz: float = 10.0
+    temperature_noise_c: float = 0.0
+    temperature_resolution_c: float | None = None
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.drop_probability < 0.5:
+            raise ConfigError("drop_probability must be in [0, 0.5)")
+        if self.jitter_std_s < 0 or self.temperature_rate_hz <= 0 or self.hysteresis_width_c <= 0:
+            raise ConfigError("jitter_std_s >= 0, temperature_rate_hz > 0 and hysteresis_width_c > 0 required")
+
+    def replace(self, **changes) -> SensorModel:
+        return replace(self, **changes)
+
+    def noise_free(self) -> SensorModel:
+        """The same deterministic errors (bias, scale, misalignment, temperature) without noise,
+        drift, jitter, drops, saturation or quantisation -- for exact-recovery tests."""
+        def clean(t: TriadErrors) -> TriadErrors:
+            return replace(t, noise_density=0.0, bias_instability=0.0, random_walk=0.0,
+                           range=None, resolution=None)
+        return replace(self, gyro=clean(self.gyro), accel=clean(self.accel), jitter_std_s=0.0,
+                       drop_probability=0.0, temperature_noise_c=0.0, temperature_resolution_c=None)
+
+    def to_json(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_json(cls, obj: dict) -> SensorModel:
+        def triad(d):
+            d = dict(d)
+            for k in ("bias", "scale", "bias_temp_coeff", "scale_temp_coeff"):
+                if d.get(k) is not None:
+                    d[k] = tuple(d[k])
+            if d.get("misalignment") is not None:
+                d["misalignment"] = tuple(tuple(r) for r in d["misalignment"])
+            return TriadErrors(**d)
+        d = dict(obj)
+        d["gyro"] = triad(d["gyro"])
+        d["accel"] = triad(d["accel"])
+        return cls(**d)
+
+    # -- realisation ----------------------------------------------------------------------------
+    def realize(self, seed: int) -> SensorRealization:
+        """Draw the per-unit constants (turn-on bias, scale, misalignment, temperature coefficients)."""
+        ss_gyro, ss_accel, ss_common = np.random.SeedSequence(int(seed)).spawn(3)
+        parts = {}
+        for name, ss in (("gyro", ss_gyro), ("accel", ss_accel)):
+            t: TriadErrors = getattr(self, name)
+            rng = dict(zip(_TRIAD_STREAMS, (np.random.default_rng(c) for c in ss.spawn(len(_TRIAD_STREAMS))),
+                           strict=True))
+            b = np.array(t.bias, float) if t.bias is not None else rng["bias"].normal(0, t.bias_sigma, 3)
+            s = np.array(t.scale, float) if t.scale is not None else rng["scale"].normal(0, t.scale_sigma, 3)
+            if t.misalignment is not None:
+                N = np.array(t.misalignment, dtype=np.float64)
+            else:
+                N = rng["misalign"].normal(0, t.misalignment_sigma_rad, (3, 3))
+            N = N * (1.0 - np.eye(3))
+            cb = (np.array(t.bias_temp_coeff, float) if t.bias_temp_coeff is not None
+                  else rng["temp"].normal(0, t.bias_temp_coeff_sigma, 3))
+            cs = (np.array(t.scale_temp_coeff, float) if t.scale_temp_coeff is not None
+                  else rng["temp"].normal(0, t.scale_temp_coeff_sigma, 3))
+            h = t.hysteresis * np.where(rng["hysteresis"].random(3) < 0.5, -1.0, 1.0)
+            parts[name] = _TriadRealization(b=b, s=s, N=N, c_b=cb, c_s=cs, h=h, rng=rng)
+        common = dict(zip(_COMMON_STREAMS, (np.random.default_rng(c) for c in ss_common.spawn(2)), strict=True))
+        return SensorRealization(model=self, seed=int(seed), gyro=parts["gyro"], accel=parts["accel"],
+                                 streams=common)
+
+
+@dataclass(frozen=True, eq=False)
+class _TriadRealization:
+    b: np.ndarray
+    s: np.ndarray
+    N: np.ndarray
+    c_b: np.ndarray
+    c_s: np.ndarray
+    h: np.ndarray
+    rng: dict
+
+    def K(self, dT=0.0) -> np.ndarray:
+        """Raw-from-true matrix at temperature offset dT (scalar), 3x3."""
+        return np.diag(1.0 + self.s + self.c_s * dT) @ (np.eye(3) + self.N)
+
+    def M(self) -> np.ndarray:
+        """True-from-(raw - bias) matrix at the reference temperature (the calibration's M)."""
+        return np.linalg.inv(self.K(0.0))
+
+
+class SensorRealization:
+    """One sensor unit: the drawn constants plus the random streams for the time-varying terms."""
+
+    def __init__(self, model: SensorModel, seed: int, gyro: _TriadRealization, accel: _TriadRealization,
+                 streams: dict) -> None:
+        self.model = model
+        self.seed = seed
+        self.gyro = gyro
+        self.accel = accel
+        self.streams = streams
+        self.stats: dict = {}
+
+    # -- timing --------------------------------------------------------------------------------
+    def sample_times(self, nominal_t_ns: np.ndarray) -> np.ndarray:
+        """Actual (jittered) stamps of the samples that survive drop-out, int64 ns.
+
+        The first and last samples are never dropped (the session keeps its extent).
+        """
+        nominal_t_ns = np.asarray(nominal_t_ns, dtype=np.int64)
+        rng = self.streams["timing"]
+        n = nominal_t_ns.shape[0]
+        period = float(np.median(np.diff(nominal_t_ns))) if n > 1 else float(NS_PER_S)
+        jit = rng.normal(0.0, self.model.jitter_std_s * NS_PER_S, n) if self.model.jitter_std_s > 0 else np.zeros(n)
+        jit = np.clip(jit, -0.4 * period, 0.4 * period)
+        keep = rng.random(n) >= self.model.drop_probability
+        keep[0] = keep[-1] = True
+        t = nominal_t_ns + np.round(jit).astype(np.int64)
+        self.stats["samples_nominal"] = int(n)
+        self.stats["dropped_samples"] = int(n - keep.sum())
+        self.stats["jitter_std_s_realized"] = float(np.std(jit) / NS_PER_S) if n > 1 else 0.0
+        return t[keep]
+
+    # -- measurement -----------------------------------------------------------------------------
+    def _triad(self, name: str, t_ns: np.ndarray, true: np.ndarray, temp_c: np.ndarray) -> np.ndarray:
+        m = self.model
+        spec: TriadErrors = getattr(m, name)
+        real: _TriadRealization = getattr(self, name)
+        n = true.shape[0]
+        dT = temp_c - m.reference_temperature_c
+        scale = 1.0 + real.s[None, :] + real.c_s[None, :] * dT[:, None]
+        raw = scale * (true @ (np.eye(3) + real.N).T)
+        raw = raw + real.b[None, :] + real.c_b[None, :] * dT[:, None]
+        if np.any(real.h != 0):
+            raw = raw + real.h[None, :] * _hysteresis_memory(temp_c, m.hysteresis_width_c)[:, None]
+        dt = np.diff(t_ns).astype(np.float64) / NS_PER_S
+        drift = np.zeros((n, 3))
+        rng_d = real.rng["drift"]
+        if spec.bias_instability > 0:
+            tau = spec.bias_correlation_time_s
+            e = rng_d.normal(size=(n, 3))
+            d = np.empty((n, 3))
+            d[0] = spec.bias_instability * e[0]
+            phi = np.exp(-dt / tau)
+            q = spec.bias_instability * np.sqrt(1.0 - phi * phi)
+            for k in range(1, n):
+                d[k] = phi[k - 1] * d[k - 1] + q[k - 1] * e[k]
+            drift += d
+        if spec.random_walk > 0:
+            e = rng_d.normal(size=(n, 3))
+            steps = spec.random_walk * np.sqrt(dt)[:, None] * e[1:]
+            drift[1:] += np.cumsum(steps, axis=0)
+        raw = raw + drift
+        rng_n = real.rng["noise"]
+        sigma = self.noise_std(name)
+        if sigma > 0:
+            raw = raw + rng_n.normal(0.0, sigma, (n, 3))
+        if spec.range is not None:
+            sat = np.abs(raw) > spec.range
+            self.stats[f"{name}_saturated_samples"] = int(np.any(sat, axis=1).sum())
+            raw = np.clip(raw, -spec.range, spec.range)
+        else:
+            self.stats[f"{name}_saturated_samples"] = 0
+        if spec.resolution is not None:
+            raw = np.round(raw / spec.resolution) * spec.resolution
+        return raw
+
+    def noise_std(self, name: str) -> float:
+        """Per-sample white-noise std of a triad (SI) at the nominal rate."""
+        spec: TriadErrors = getattr(self.model, name)
+        return spec.noise_density * math.sqrt(self._rate_hz) if spec.noise_density > 0 else 0.0
+
+    _rate_hz: float = 100.0
+
+    def measure(self, t_ns: np.ndarray, omega_b: np.ndarray, f_b: np.ndarray, temp_c: np.ndarray,
+                rate_hz: float, frame_id: str = "imu_link") -> ImuSamples:
+        """Raw IMU samples from the true omega_b (n,3) rad/s, f_b (n,3) m/s^2 and sensor temperature
+        temp_c (n,) °C at stamps t_ns (n,).  Covariance diagonals are the white-noise variances."""
+        self._rate_hz = float(rate_hz)
+        t_ns = np.asarray(t_ns, dtype=np.int64)
+        gyro = self._triad("gyro", t_ns, np.asarray(omega_b, float), np.asarray(temp_c, float))
+        accel = self._triad("accel", t_ns, np.asarray(f_b, float), np.asarray(temp_c, float))
+        n = t_ns.shape[0]
+        cov_g = np.broadcast_to(np.eye(3) * self.noise_std("gyro") ** 2, (n, 3, 3)).copy()
+        cov_a = np.broadcast_to(np.eye(3) * self.noise_std("accel") ** 2, (n, 3, 3)).copy()
+        return ImuSamples(t_ns, gyro, accel, omega_cov=cov_g, f_cov=cov_a, frame_id=frame_id)
+
+    def measure_temperature(self, t_ns: np.ndarray, temp_c: np.ndarray, frame_id: str = "imu_link") -> TemperatureSamples:
+        """Published temperature samples (noise + resolution) at stamps t_ns."""
+        m = self.model
+        temp = np.asarray(temp_c, dtype=np.float64).copy()
+        if m.temperature_noise_c > 0:
+            temp = temp + self.streams["temperature"].normal(0.0, m.temperature_noise_c, temp.shape)
+        if m.temperature_resolution_c is not None:
+            temp = np.round(temp / m.temperature_resolution_c) * m.temperature_resolution_c
+        var = np.full(temp.shape, m.temperature_noise_c**2)
+        return TemperatureSamples(np.asarray(t_ns, dtype=np.int64), temp, var, frame_id=frame_id)
+
+    # -- sidecar -------------------------------------------------------------------------------
+    def to_json(self) -> dict:
+        """The sidecar ``sensor`` block: true parameters in the calibration's convention."""
+        m = self.model
+        out: dict = {
+            "preset": m.name,
+            "seed": self.seed,
+            "convention": ("raw = inv(M) @ true * (1 + scale_temp_coeff*(T-T_ref)) + b + b_temp_coeff*(T-T_ref)"
+                           " + drift + noise; calibrated = M @ (raw - b(T)); see core/sensor_model.py"),
+            "reference_temperature_c": m.reference_temperature_c,
+        }
+        for short, name in (("a", "accel"), ("g", "gyro")):
+            r: _TriadRealization = getattr(self, name)
+            spec: TriadErrors = getattr(m, name)
+            out[f"b_{short}"] = r.b.tolist()
+            out[f"M_{short}"] = r.M().tolist()
+            out[f"scale_{short}"] = r.s.tolist()
+            out[f"misalignment_{short}_rad"] = r.N.tolist()
+            out[f"b_{short}_temp_coeff_per_c"] = r.c_b.tolist()
+            out[f"scale_{short}_temp_coeff_per_c"] = r.c_s.tolist()
+            out[f"hysteresis_{short}"] = r.h.tolist()
+            out[f"{name}_noise_density"] = spec.noise_density
+            out[f"{name}_noise_std"] = self.noise_std(name)
+            out[f"{name}_bias_instability"] = spec.bias_instability
+            out[f"{name}_bias_correlation_time_s"] = spec.bias_correlation_time_s
+            out[f"{name}_random_walk"] = spec.random_walk
+            out[f"{name}_range"] = spec.range
+            out[f"{name}_resolution"] = spec.resolution
+        out["gyro_noise_density_dps_rthz"] = m.gyro.noise_density / DEG
+        out["accel_noise_density_ug_rthz"] = m.accel.noise_density / MICRO_G
+        out["hysteresis_width_c"] = m.hysteresis_width_c
+        out["jitter_std_s"] = m.jitter_std_s
+        out["drop_probability"] = m.drop_probability
+        out["temperature_noise_c"] = m.temperature_noise_c
+        out["temperature_resolution_c"] = m.temperature_resolution_c
+        out.update(self.stats)
+        return out
+
+
+def _hysteresis_memory(temp_c: np.ndarray, width_c: float) -> np.ndarray:
+    """Play-type memory m(t) in [-1, 1]: each temperature step dT moves m toward sign(dT) by the
+    fraction 1 - exp(-|dT| / width_c); m(0) = 0.  Rate independent, persists on plateaus."""
+    dT = np.diff(np.asarray(temp_c, dtype=np.float64))
+    m = np.zeros(temp_c.shape[0])
+    frac = 1.0 - np.exp(-np.abs(dT) / width_c)
+    sgn = np.sign(dT)
+    for k in range(1, m.shape[0]):
+        m[k] = m[k - 1] + (sgn[k - 1] - m[k - 1]) * frac[k - 1] if dT[k - 1] != 0 else m[k - 1]
+    return m
+
+
+# -- presets -------------------------------------------------------------------------------------
+def _ideal() -> SensorModel:
+    return SensorModel(name="ideal")
+
+
+def _mems() -> SensorModel:
+    # ADXRS613-class gyro, ADXL-class accelerometer (DOMAIN.md numbers)
+    gyro = TriadErrors(
+        noise_density=0.04 * DEG, bias_sigma=0.3 * DEG, bias_instability=0.01 * DEG,
+        bias_correlation_time_s=100.0, scale_sigma=0.01, misalignment_sigma_rad=0.3 * DEG,
+        bias_temp_coeff_sigma=0.02 * DEG, scale_temp_coeff_sigma=3e-4,
+        range=150.0 * DEG, resolution=0.01 * DEG)
+    accel = TriadErrors(
+        noise_density=200.0 * MICRO_G, bias_sigma=20.0 * MILLI_G, bias_instability=0.1 * MILLI_G,
+        bias_correlation_time_s=100.0, scale_sigma=0.005, misalignment_sigma_rad=0.3 * DEG,
+        bias_temp_coeff_sigma=0.5 * MILLI_G, scale_temp_coeff_sigma=1e-4,
+        range=16.0 * STANDARD_GRAVITY_MPS2, resolution=0.5 * MILLI_G)
+    return SensorModel(name="mems", gyro=gyro, accel=accel, jitter_std_s=20e-6, drop_probability=5e-4,
+                       temperature_noise_c=0.05, temperature_resolution_c=0.0625)
+
+
+def _tactical() -> SensorModel:
+    h = 1.0 / 3600.0
+    gyro = TriadErrors(
+        noise_density=0.15 * DEG / 60.0, bias_sigma=10.0 * DEG * h, bias_instability=1.0 * DEG * h,
+        bias_correlation_time_s=300.0, scale_sigma=1e-4, misalignment_sigma_rad=0.02 * DEG,
+        bias_temp_coeff_sigma=0.1 * DEG * h, scale_temp_coeff_sigma=5e-6,
+        range=450.0 * DEG, resolution=1e-5)
+    accel = TriadErrors(
+        noise_density=50.0 * MICRO_G, bias_sigma=1.0 * MILLI_G, bias_instability=20.0 * MICRO_G,
+        bias_correlation_time_s=300.0, scale_sigma=3e-4, misalignment_sigma_rad=0.02 * DEG,
+        bias_temp_coeff_sigma=20.0 * MICRO_G, scale_temp_coeff_sigma=5e-6,
+        range=30.0 * STANDARD_GRAVITY_MPS2, resolution=1e-5)
+    return SensorModel(name="tactical", gyro=gyro, accel=accel, jitter_std_s=1e-6,
+                       temperature_noise_c=0.01, temperature_resolution_c=0.01)
+
+
+PRESETS = {"ideal": _ideal, "mems": _mems, "tactical": _tactical}
+
+
+def preset(name: str) -> SensorModel:
+    """A named error model: ``ideal`` (no errors), ``mems`` (ADXRS613/ADXL class), ``tactical``."""
+    try:
+        return PRESETS[name]()
+    except KeyError:
+        raise ConfigError(f"unknown sensor preset {name!r} (choose from {', '.join(PRESETS)})") from None
