@@ -22,6 +22,7 @@ __all__ = [
     "normalize",
     "conjugate",
     "multiply",
+    "multiply_cm",
     "rotate",
     "from_rotvec",
     "to_rotvec",
@@ -77,6 +78,20 @@ def multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
         ],
         axis=-1,
     )
+
+
+def multiply_cm(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """:func:`multiply` for component-major storage: ``p``, ``q`` of shape (4, ...) whose rows are
+    x, y, z, w.  Same product, but each component is a contiguous array, which makes long
+    vectorised chains (the strapdown's prefix product) several times faster."""
+    px, py, pz, pw = p[0], p[1], p[2], p[3]
+    qx, qy, qz, qw = q[0], q[1], q[2], q[3]
+    out = np.empty(np.broadcast_shapes(np.shape(p), np.shape(q)))
+    out[0] = pw * qx + px * qw + py * qz - pz * qy
+    out[1] = pw * qy - px * qz + py * qw + pz * qx
+    out[2] = pw * qz + px * qy - py * qx + pz * qw
+    out[3] = pw * qw - px * qx - py * qy - pz * qz
+    return out
 
 
 def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
