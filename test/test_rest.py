@@ -117,6 +117,17 @@ def test_incremental_detector_reports_an_open_rest_and_its_duration():
     assert det.finish() == [(start, 1000)] and det.open_since is None
 
 
+def test_a_clipped_noise_free_spin_does_not_set_the_estimated_noise_floor():
+    t, om, f = _static(4000, seed=6)
+    spin = (t >= 5.0) & (t < 25.0)  # half the record spinning, pinned at a 2.6 rad/s gyro limit
+    om[spin, 0] = 2.6
+    imu = ImuSamples.from_seconds(t, om, f)
+    th = RestThresholds.estimate(imu)
+    assert np.all(np.sqrt(th.gyro_var_radps2) > 0.6 * 0.005)
+    wins = _times(imu, detect_rest_windows(imu, thresholds=th))
+    assert len(wins) == 2 and wins[0][1] < 5.0 and 25.0 <= wins[1][0] < 25.6
+
+
 def test_error_free_data_is_rest_without_any_noise():
     n = 500
     imu = ImuSamples.from_seconds(np.arange(n) / 100.0, np.zeros((n, 3)), np.tile([-G, 0, 0], (n, 1)))

@@ -90,7 +90,7 @@ def strapdown_relative_attitude(imu: ImuSamples) -> np.ndarray:
     """Attitude of every sample relative to the first, (n, 4) (x, y, z, w), by the core strapdown."""
     from .strapdown import integrate  # lazy: strapdown is only needed when biases are estimated
 
-    traj = integrate(imu, Q.identity())
+    traj = integrate(imu, Q.identity(), max_dt_ratio=None)  # gaps are warned about by the summary
     idx = np.searchsorted(traj.t_ns, imu.t_ns)
     if traj.t_ns.shape[0] == 0 or np.any(idx >= traj.t_ns.shape[0]) or np.any(traj.t_ns[idx] != imu.t_ns):
         raise DataError("strapdown trajectory does not cover every sample time")

@@ -21,8 +21,9 @@ A rest window starts at the first sample of the first window that passes the *en
 
 Reference noise: either given (the sensor noise model, e.g. from a calibration file, see
 :meth:`RestThresholds.from_noise`) or estimated robustly from the record itself
-(:meth:`RestThresholds.estimate`): per axis, the 10th percentile of the trailing-window variances,
-clamped to ``[floor, cap]``.  That estimate assumes at least ~10 % of the record is at rest; the
+(:meth:`RestThresholds.estimate`): per axis, the 10th percentile of the trailing-window variances
+among the windows that pass the absolute tests (so a clipped, noise-free saturated spin cannot set
+the floor), clamped to ``[floor, cap]``.  That estimate assumes at least ~10 % of the record is at rest; the
 cap (gyro 0.02 rad/s, accelerometer 0.2 m/s^2 per sample) keeps a record without any rest from
 calling its quietest part "rest".  The floor keeps error-free (simulated ``ideal``) data working.
 
@@ -134,8 +135,23 @@ class RestThresholds:
         w = max(3, int(round(window_s * rate)))
         if len(imu) < w:
             raise DataError(f"record too short for rest detection: {len(imu)} samples < window {w}")
-        gv = np.percentile(_window_var(imu.omega_b, w), _ESTIMATE_PERCENTILE, axis=0)
-        av = np.percentile(_window_var(imu.f_b, w), _ESTIMATE_PERCENTILE, axis=0)
+        # only windows that pass the absolute tests can be rest: a saturated (clipped, hence
+        # noise-free) spin or a steady fall must not set the noise floor
+        gwin = _windows(imu.omega_b, w)
+        awin = _windows(imu.f_b, w)
+        g_mean = gwin.mean(axis=-1)
+        a_mean = awin.mean(axis=-1)
+        gravity = float(kw.get("gravity_mps2", STANDARD_GRAVITY_MPS2))
+        ok = (np.linalg.norm(g_mean, axis=-1) <= kw.get("gyro_mean_max_radps", cls.gyro_mean_max_radps)) & (
+            np.abs(np.linalg.norm(a_mean, axis=-1) - gravity) <= kw.get("accel_norm_tol_mps2", cls.accel_norm_tol_mps2))
+        if not np.any(ok):
+            gv = np.full(3, GYRO_SIGMA_CAP_RADPS**2)
+            av = np.full(3, ACCEL_SIGMA_CAP_MPS2**2)
+        else:
+            gvar = ((gwin[ok] - g_mean[ok][..., None]) ** 2).sum(axis=-1) / (w - 1)
+            avar = ((awin[ok] - a_mean[ok][..., None]) ** 2).sum(axis=-1) / (w - 1)
+            gv = np.percentile(gvar, _ESTIMATE_PERCENTILE, axis=0)
+            av = np.percentile(avar, _ESTIMATE_PERCENTILE, axis=0)
         gv = np.clip(gv, GYRO_SIGMA_FLOOR_RADPS**2, GYRO_SIGMA_CAP_RADPS**2)
         av = np.clip(av, ACCEL_SIGMA_FLOOR_MPS2**2, ACCEL_SIGMA_CAP_MPS2**2)
         return cls(w, gv, av, **kw)
@@ -151,13 +167,6 @@ def _check_imu(imu: ImuSamples) -> None:
 def _windows(x: np.ndarray, w: int) -> np.ndarray:
     """(n-w+1, 3, w) view of trailing windows of an (n, 3) array."""
     return np.lib.stride_tricks.sliding_window_view(x, w, axis=0)
-
-
-def _window_var(x: np.ndarray, w: int) -> np.ndarray:
-    """(n-w+1, 3) sample variance (ddof=1) of each trailing window, exact two-pass per window."""
-    win = _windows(x, w)
-    mean = win.mean(axis=-1, keepdims=True)
-    return ((win - mean) ** 2).sum(axis=-1) / (w - 1)
 
 
 def window_variance_ratios(omega_b: np.ndarray, f_b: np.ndarray, th: RestThresholds):
