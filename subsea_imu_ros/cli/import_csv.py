@@ -61,6 +61,7 @@ def run(args: argparse.Namespace) -> int:
     from ..bagio import write_imu_bag
     from ..core.csv_import import PRESETS, CsvLayout, import_csv
     from ..core.errors import ConfigError
+    from .progress import progress_bar
 
     base = PRESETS[args.preset] if args.preset else CsvLayout()
     layout = base.merged(
@@ -74,8 +75,14 @@ def run(args: argparse.Namespace) -> int:
     )
     if args.rate is not None and args.time_column is not None:
         raise ConfigError("give either --time-column or --rate, not both")
-    result = import_csv(args.csv, layout)
-    write_imu_bag(args.output, result.imu, temperature=result.temperature, storage=args.storage, topic=args.topic)
+    with progress_bar(2, "import", enabled=not args.json) as bar:
+        bar.set_description("reading CSV")
+        result = import_csv(args.csv, layout)
+        bar.update(1)
+        bar.set_description(f"writing {len(result.imu)} messages")
+        write_imu_bag(args.output, result.imu, temperature=result.temperature, storage=args.storage,
+                      topic=args.topic)
+        bar.update(1)
     info = result.describe()
     info["bag"] = str(args.output)
     info["topic"] = args.topic
