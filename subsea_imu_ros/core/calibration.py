@@ -16,6 +16,8 @@ Estimation:
 * :func:`fit_from_bench` -- bench sessions with a known reference per hold (tilt clamp, six
   position, rate table): ``raw_mean = A ref + c`` by least squares (``core.bench``), ``M = A^-1``,
   ``b = c``.  This is the Ferraris six-position solution when the holds are +-g on each axis.
+* :func:`fit_six_position` -- the Ferraris formulas for exactly the six +-g poses (bias from the
+  on-axis readings only: robust to hand placement; the matrix is the same as the least squares').
 * :func:`fit_accelerometer_multiposition` -- no rig needed (Tedaldi et al. 2014): in every static
   pose ``|M_a (f_k - b_a)| = g``; nonlinear least squares (scipy ``least_squares``) over the 9
   unknowns of an upper-triangular ``M_a`` and ``b_a`` (the triangular form fixes the arbitrary
@@ -46,8 +48,10 @@ __all__ = [
     "NoiseModel",
     "ImuCalibration",
     "fit_from_bench",
+    "fit_six_position",
     "fit_accelerometer_multiposition",
     "fit_gyroscope_known_rotations",
+    "static_pose_means",
     "fit_temperature_model",
     "misalignment_deg",
     "load_calibration",
@@ -253,6 +257,36 @@ def fit_from_bench(means: list[SegmentMean]) -> dict:
     }
 
 
+def fit_six_position(means: list[SegmentMean]) -> tuple[np.ndarray, np.ndarray]:
+    """Ferraris six-position accelerometer solution from the six holds with ``f_ref = +-g e_i``.
+
+    ``A = (U_plus - U_minus) / (2 g)`` (column i: the raw mean difference of the +i and -i poses),
+    bias ``b_i = (U_plus[i, i] + U_minus[i, i]) / 2`` from the on-axis readings only, which are
+    insensitive (second order) to how exactly a hand-placed pose was aligned -- unlike a least
+    squares over all readings, which takes the off-axis readings of slightly tilted poses at face
+    value.  Returns ``(b_a, M_a = A^-1)``.  Holds with another reference are ignored; each of the six
+    poses must be present (several holds of one pose are averaged).
+    """
+    up = np.zeros((3, 3))
+    dn = np.zeros((3, 3))
+    g = None
+    for i in range(3):
+        for sign, U in ((1, up), (-1, dn)):
+            sel = []
+            for m in means:
+                r = np.asarray(m.f_ref_b)
+                mag = np.linalg.norm(r)
+                if mag > 0 and np.allclose(r, sign * mag * np.eye(3)[i], atol=1e-9 * mag):
+                    sel.append(m.f_mean_b)
+                    g = mag
+            if not sel:
+                raise CalibrationError(f"six-position fit: no hold with {'xyz'[i]} {'up' if sign > 0 else 'down'}")
+            U[:, i] = np.mean(sel, axis=0)
+    A = (up - dn) / (2.0 * g)
+    b = 0.5 * (np.diag(up) + np.diag(dn))
+    return b, np.linalg.inv(A)
+
+
 def _ellipsoid_start(f: np.ndarray, g: float):
     """Axis-aligned ellipsoid through the pose means (linear LS): start values for b and diag(M)."""
     X = np.column_stack([f**2, f])
@@ -299,6 +333,32 @@ def fit_accelerometer_multiposition(f_means, gravity_mps2: float):
         S = np.diag(np.sign(np.diag(M)))
         M = S @ M
     return b, M, resid(np.r_[M[iu], b])
+
+
+def static_pose_means(
+    imu: ImuSamples, windows=None, *, edge_s: float = 0.25, min_duration_s: float = 1.0, **rest_kw
+) -> tuple[list[tuple[int, int]], np.ndarray, np.ndarray]:
+    """Static poses of a multi-position record and their means.
+
+    windows : [(i0, i1), ...] sample ranges, or None to find them with the project's one rest
+    detector (``core.rest.detect_rest_windows``; ``min_duration_s`` and ``rest_kw`` go to it --
+    for raw data with large scale errors widen ``accel_norm_tol_mps2``).  ``edge_s`` is trimmed from
+    both ends of each window.  Returns ``(windows, f_means (k, 3), omega_means (k, 3))``.
+    """
+    from .rest import detect_rest_windows
+
+    if windows is None:
+        windows = detect_rest_windows(imu, min_duration_s=min_duration_s, **rest_kw)
+    rate = imu.sample_rate_hz()
+    e = int(round(edge_s * rate)) if np.isfinite(rate) else 0
+    used, fm, wm = [], [], []
+    for i0, i1 in windows:
+        a, b = i0 + e, i1 - e
+        if b - a >= 3:
+            used.append((int(a), int(b)))
+            fm.append(imu.f_b[a:b].mean(axis=0))
+            wm.append(imu.omega_b[a:b].mean(axis=0))
+    return used, np.array(fm).reshape(-1, 3), np.array(wm).reshape(-1, 3)
 
 
 def fit_gyroscope_known_rotations(motions, rotvecs_rad, b_g) -> tuple[np.ndarray, np.ndarray]:
