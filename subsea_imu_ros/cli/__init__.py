@@ -6,12 +6,19 @@ example shown in its ``--help``), ``add_arguments(parser)`` and ``run(args) -> i
 
 Errors: a :class:`~subsea_imu_ros.core.errors.SubseaImuError` prints ``error: <reason>`` on one line
 and exits with its ``exit_code`` (1 data, 2 usage); argparse usage errors exit 2 the same way.
+Anything else that escapes a subcommand is a bug, but the user still gets one line (``error:
+internal error ...``, exit 1) instead of a traceback; ``SUBSEA_IMU_DEBUG=1`` shows the traceback.
+SIGINT and SIGTERM stop the command with ``error: interrupted`` / ``error: terminated`` (exit 130 /
+143, the shell convention: an interrupted computation is not a success); context managers still
+run, so a bag being written is finalised and stays readable.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
+import signal
 import sys
 
 from .. import __version__
@@ -54,12 +61,30 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _Terminated(BaseException):
+    """Raised in the main thread by the SIGTERM handler (unwinds like KeyboardInterrupt)."""
+
+
+def _on_sigterm(signum, frame):
+    raise _Terminated()
+
+
+def _one_line(err: BaseException) -> str:
+    text = " ".join(str(err).split())
+    return f"{type(err).__name__}: {text}" if text else type(err).__name__
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "command", None):
         parser.print_help()
         return 2
+    previous = signal.getsignal(signal.SIGTERM)
+    try:
+        signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread (main() called from a thread): leave signals alone
+        previous = None
     try:
         return int(args._run(args) or 0)
     except SubseaImuError as err:
@@ -68,8 +93,24 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("error: interrupted\n")
         return 130
+    except _Terminated:
+        sys.stderr.write("error: terminated\n")
+        return 143
     except BrokenPipeError:
+        try:  # the reader went away (e.g. `| head`): silence the flush at exit
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
         return 0
+    except Exception as err:  # a bug, but never a traceback for the user
+        if os.environ.get("SUBSEA_IMU_DEBUG"):
+            raise
+        sys.stderr.write(f"error: internal error ({_one_line(err)}); "
+                         "rerun with SUBSEA_IMU_DEBUG=1 for the traceback and please report it\n")
+        return 1
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":  # pragma: no cover

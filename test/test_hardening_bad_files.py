@@ -1,0 +1,131 @@
+"""Issue 8 item 1: bad files through the real command line (subprocesses) -- one ``error:`` line on
+stderr, exit 1 (data) or 2 (usage), never a traceback.
+
+The invocations of one module run concurrently (``run_many``) to keep the wall time low; each test
+then checks its own result.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from _bad_inputs import BAD_BAGS, assert_one_line_error, bad_bag, good_bags, run_many
+
+# Bag commands and how to call them on a bag ({bag}, {out} are filled in); registered as they land.
+BAG_COMMANDS = {
+    "info": ("info", "{bag}"),
+}
+# what `info` (a description, not a computation) does with bags that open but hold no usable Imu data
+INFO_DESCRIBES = {"empty_imu_topic", "imu_topic_of_wrong_type"}
+
+REASONS = {
+    "missing": "bag not found",
+    "empty_dir": r"not a rosbag2 directory \(it is empty\)",
+    "dir_without_metadata": "has no metadata.yaml",
+    "truncated_mcap": "cannot (open|read) bag|is damaged",
+    "corrupt_sqlite3": "cannot (open|read) bag|is damaged",
+    "ros1_cut_in_half": "cannot (open|read) bag|is damaged",
+    "empty_imu_topic": "no samples|too few|empty|0 samples|no Imu",
+    "imu_topic_of_wrong_type": r"no sensor_msgs/msg/Imu topic .* /imu/data_raw \(std_msgs/msg/String\)",
+}
+
+
+def _usage_cases(bag: str) -> dict[str, tuple[tuple[str, ...], str]]:
+    return {
+        "no_command_option": (("--no-such-option",), "unrecognized arguments|invalid choice|see --help"),
+        "unknown_command": (("frobnicate",), "invalid choice"),
+        "info_without_bag": (("info",), "the following arguments are required: bag"),
+        "info_bad_gap_factor": (("info", bag, "--gap-factor", "0.5"), "--gap-factor must be > 1"),
+        "info_gap_factor_not_a_number": (("info", bag, "--gap-factor", "abc"), "invalid float value"),
+        "import_without_output": (("import", "x.csv"), "required: -o/--output"),
+        "import_bad_unit": (("import", "x.csv", "-o", "y", "--gyro-unit", "furlongs"), "invalid choice"),
+    }
+
+
+CSV_HEADER = "time_s,gyro_x_dps,gyro_y_dps,gyro_z_dps,acc_x_g,acc_y_g,acc_z_g"
+CSV_CASES = {
+    # name: (header, rows, reason)
+    "header_without_rows": (CSV_HEADER, [], "header but no data rows"),
+    "mixed_gyro_units": ("time_s,gyro_x_dps,gyro_y_rad_s,gyro_z_dps,acc_x_g,acc_y_g,acc_z_g",
+                         None, "mixed units in the gyro columns"),
+    "mixed_accel_units": ("time_s,gyro_x_dps,gyro_y_dps,gyro_z_dps,acc_x_g,acc_y_mps2,acc_z_g",
+                          None, "mixed units in the accel columns"),
+    "only_a_comment": ("# nothing here", [], "empty"),
+    "non_numeric_cell": (CSV_HEADER, ["0.00,0,0,0,-1,0,0", "0.01,0,0,zero,-1,0,0"], "line 3.*'zero' is not a number"),
+}
+
+
+def _csv_rows(n: int = 200) -> list[str]:
+    return [f"{i / 100:.2f},0.01,-0.02,0.03,-1.0,0.001,0.002" for i in range(n)]
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    root = tmp_path_factory.mktemp("bad_files")
+    for name, (header, rows, _) in CSV_CASES.items():
+        body = _csv_rows() if rows is None else rows
+        (root / f"{name}.csv").write_text("\n".join([header, *body]) + "\n")
+    bags = {kind: bad_bag(kind, root / kind) for kind in BAD_BAGS}
+    good = good_bags(root / "good")["mcap"]
+    jobs: dict[tuple, tuple[str, ...]] = {}
+    for cmd, template in BAG_COMMANDS.items():
+        for kind, bag in bags.items():
+            jobs[(cmd, kind)] = tuple(a.format(bag=bag, out=root / f"out_{cmd}_{kind}") for a in template)
+    jobs[("info", "empty_imu_topic", "json")] = ("info", str(bags["empty_imu_topic"]), "--json")
+    jobs[("info", "imu_topic_of_wrong_type", "json")] = ("info", str(bags["imu_topic_of_wrong_type"]), "--json")
+    jobs[("info", "imu_topic_of_wrong_type", "topic")] = (
+        "info", str(bags["imu_topic_of_wrong_type"]), "--topic", "imu/data_raw")
+    for name in CSV_CASES:
+        jobs[("import", name)] = ("import", str(root / f"{name}.csv"), "-o", str(root / f"bag_{name}"))
+    jobs[("import", "missing_csv")] = ("import", str(root / "nope.csv"), "-o", str(root / "bag_nope"))
+    jobs[("import", "existing_output")] = ("import", str(root / "ok.csv"), "-o", str(good))
+    (root / "ok.csv").write_text("\n".join([CSV_HEADER, *_csv_rows()]) + "\n")
+    for name, (argv, _) in _usage_cases(str(good)).items():
+        jobs[("usage", name)] = argv
+    keys = list(jobs)
+    return dict(zip(keys, run_many([jobs[k] for k in keys]), strict=True))
+
+
+CASES = [(cmd, kind) for cmd in BAG_COMMANDS for kind in BAD_BAGS
+         if not (cmd == "info" and kind in INFO_DESCRIBES)]
+
+
+@pytest.mark.parametrize(("command", "kind"), CASES)
+def test_bad_bag_gives_one_error_line_and_exit_1(results, command, kind):
+    assert_one_line_error(results[(command, kind)], 1, REASONS[kind])
+
+
+def test_info_describes_an_empty_imu_topic_as_zero_samples(results):
+    proc = results[("info", "empty_imu_topic")]
+    assert proc.returncode == 0 and proc.stderr == ""
+    info = json.loads(results[("info", "empty_imu_topic", "json")].stdout)
+    assert info["imu_topic"] == "/imu/data_raw" and info["imu"]["samples"] == 0
+    assert info["imu"]["rate_hz"] is None
+
+
+def test_info_names_the_wrong_type_of_the_imu_topic(results):
+    info = json.loads(results[("info", "imu_topic_of_wrong_type", "json")].stdout)
+    assert info["imu"] is None
+    assert "/imu/data_raw (std_msgs/msg/String)" in info["imu_selection_error"]
+    assert_one_line_error(results[("info", "imu_topic_of_wrong_type", "topic")], 1,
+                          "is std_msgs/msg/String, not sensor_msgs/msg/Imu")
+
+
+@pytest.mark.parametrize("case", list(CSV_CASES))
+def test_bad_csv_import_gives_one_error_line_and_exit_1_and_writes_no_bag(results, case):
+    proc = results[("import", case)]
+    assert_one_line_error(proc, 1, CSV_CASES[case][2])
+    out = proc.args[proc.args.index("-o") + 1]
+    assert not Path(out).exists()
+
+
+def test_import_of_a_missing_csv_or_onto_an_existing_bag_is_refused(results):
+    assert_one_line_error(results[("import", "missing_csv")], 1, "no such file")
+    assert_one_line_error(results[("import", "existing_output")], 1, "exists already; not overwriting")
+
+
+@pytest.mark.parametrize("case", list(_usage_cases("BAG")))
+def test_usage_errors_give_one_error_line_and_exit_2(results, case):
+    assert_one_line_error(results[("usage", case)], 2, _usage_cases("BAG")[case][1])
