@@ -76,3 +76,36 @@ def ros_env(colcon_install) -> dict:
 def installed_executable(colcon_install: Path, name: str) -> Path:
     """Where ``ros2 run subsea_imu_ros <name>`` would find ``name``."""
     return colcon_install / "subsea_imu_ros" / "lib" / "subsea_imu_ros" / name
+
+
+# -- the launch-summary contract -----------------------------------------------------------------
+LAUNCH_SUMMARY_SCHEMA = REPO / "msg_conventions" / "launch_summary.schema.json"
+
+
+def _reject_constant(token):
+    raise ValueError(f"{token} is not JSON")
+
+
+def validate_launch_summary(doc) -> dict:
+    """Check a launch summary (a dict, or the JSON text a service/CLI produced) against
+    ``msg_conventions/launch_summary.schema.json``: strict JSON (no NaN/Infinity anywhere), the
+    schema (draft 2020-12), and release_time < impact_time <= rest_start_time.  Returns the parsed
+    dict; raises AssertionError listing every problem."""
+    import json
+
+    import jsonschema
+
+    try:
+        text = doc if isinstance(doc, str) else json.dumps(doc, allow_nan=False)
+        parsed = json.loads(text, parse_constant=_reject_constant)
+    except (TypeError, ValueError) as err:
+        raise AssertionError(f"launch summary is not strict JSON: {err}") from err
+    schema = json.loads(LAUNCH_SUMMARY_SCHEMA.read_text())
+    validator = jsonschema.Draft202012Validator(schema)
+    problems = [f"{'/'.join(map(str, e.absolute_path)) or '<top>'}: {e.message}"
+                for e in validator.iter_errors(parsed)]
+    if not problems and not parsed["release_time"] < parsed["impact_time"] <= parsed["rest_start_time"]:
+        problems.append("times must satisfy release_time < impact_time <= rest_start_time")
+    if problems:
+        raise AssertionError("launch summary violates the schema: " + "; ".join(problems))
+    return parsed
