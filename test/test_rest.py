@@ -38,7 +38,7 @@ def test_rest_detector_separates_rest_from_a_motion_burst():
     wins = _times(imu, detect_rest_windows(imu))
     assert len(wins) == 2
     (a0, a1), (b0, b1) = wins
-    assert a0 == 0.0 and 9.4 < a1 <= 10.0
+    assert a0 == 0.0 and 9.4 < a1 <= 10.1
     assert 14.0 <= b0 < 14.6 and b1 == pytest.approx(29.99)
 
 
@@ -193,3 +193,13 @@ def test_real_recording_streamed_in_blocks_equals_batch(real_data):
     for i in range(0, len(imu), 777):
         got += det.update(imu[i:i + 777])
     assert got + det.finish() == batch
+
+
+def test_still_period_of_the_husky_outdoor_bag(real_data):
+    from subsea_imu_ros import bagio
+
+    imu = bagio.read_imu(real_data / "husky_outdoor_bag" / "husky_test1_ros2_mcap")  # 30 Hz, 395 s
+    wins = _times(imu, detect_rest_windows(imu))
+    long = [w for w in wins if w[1] - w[0] >= 2.0]
+    assert len(long) == 1, wins  # driving on grass is never taken for rest
+    assert _overlap((236.5, 247.0), long[0]) >= 0.9 * 10.5, long

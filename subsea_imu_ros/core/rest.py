@@ -21,9 +21,11 @@ A rest window starts at the first sample of the first window that passes the *en
 
 Reference noise: either given (the sensor noise model, e.g. from a calibration file, see
 :meth:`RestThresholds.from_noise`) or estimated robustly from the record itself
-(:meth:`RestThresholds.estimate`): per axis, the 10th percentile of the trailing-window variances
+(:meth:`RestThresholds.estimate`): per axis, the 2nd percentile of the trailing-window variances
 among the windows that pass the absolute tests (so a clipped, noise-free saturated spin cannot set
-the floor), clamped to ``[floor, cap]``.  That estimate assumes at least ~10 % of the record is at rest; the
+the floor), divided by the 2nd percentile of ``chi2(W-1)/(W-1)`` (Wilson-Hilferty) so that it is
+unbiased for white noise, clamped to ``[floor, cap]``.  That estimate assumes at least ~2-3 % of the
+record is at rest (the husky bag: 10 s of 395 s); the
 cap (gyro 0.02 rad/s, accelerometer 0.2 m/s^2 per sample) keeps a record without any rest from
 calling its quietest part "rest".  The floor keeps error-free (simulated ``ideal``) data working.
 
@@ -61,7 +63,14 @@ GYRO_SIGMA_FLOOR_RADPS = 2.0e-4
 GYRO_SIGMA_CAP_RADPS = 0.02
 ACCEL_SIGMA_FLOOR_MPS2 = 2.0e-3
 ACCEL_SIGMA_CAP_MPS2 = 0.2
-_ESTIMATE_PERCENTILE = 10.0
+_ESTIMATE_PERCENTILE = 2.0
+_Z_ESTIMATE = -2.0537  # standard normal quantile of _ESTIMATE_PERCENTILE
+
+
+def _chi2_ratio_quantile(dof: int) -> float:
+    """Wilson-Hilferty approximation of the _ESTIMATE_PERCENTILE quantile of chi2(dof)/dof."""
+    a = 2.0 / (9.0 * dof)
+    return max(1e-3, (1.0 - a + _Z_ESTIMATE * np.sqrt(a)) ** 3)
 
 
 @dataclass(frozen=True)
@@ -150,8 +159,10 @@ class RestThresholds:
         else:
             gvar = ((gwin[ok] - g_mean[ok][..., None]) ** 2).sum(axis=-1) / (w - 1)
             avar = ((awin[ok] - a_mean[ok][..., None]) ** 2).sum(axis=-1) / (w - 1)
-            gv = np.percentile(gvar, _ESTIMATE_PERCENTILE, axis=0)
-            av = np.percentile(avar, _ESTIMATE_PERCENTILE, axis=0)
+            # the low percentile of white-noise window variances is q * sigma^2: undo that factor
+            q = _chi2_ratio_quantile(w - 1)
+            gv = np.percentile(gvar, _ESTIMATE_PERCENTILE, axis=0) / q
+            av = np.percentile(avar, _ESTIMATE_PERCENTILE, axis=0) / q
         gv = np.clip(gv, GYRO_SIGMA_FLOOR_RADPS**2, GYRO_SIGMA_CAP_RADPS**2)
         av = np.clip(av, ACCEL_SIGMA_FLOOR_MPS2**2, ACCEL_SIGMA_CAP_MPS2**2)
         return cls(w, gv, av, **kw)
