@@ -13,6 +13,7 @@ PACKAGE = "subsea_imu_ros"
 # name -> "module:function"; every entry must be a working executable (no stubs).
 EXECUTABLES = {
     "subsea-imu": "subsea_imu_ros.cli:main",
+    "replay": "subsea_imu_ros.nodes.replay:main",
 }
 
 setup(

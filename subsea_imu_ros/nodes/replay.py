@@ -1,0 +1,339 @@
+"""``replay``: publish a recorded bag's IMU stream as if it were live.
+
+Reads a rosbag2 (mcap, sqlite3) or ROS 1 bag with :mod:`subsea_imu_ros.bagio` and republishes the
+recorded CDR bytes unchanged (header stamps untouched) with a raw publisher:
+
+* ``imu/data_raw`` (sensor_msgs/Imu) from the bag's Imu topic (``topic``; default the only one);
+* ``imu/temperature`` (sensor_msgs/Temperature) when the bag has a temperature topic;
+* ``/clock`` (rosgraph_msgs/Clock, the message's recorded time) with ``publish_clock``.
+
+Pacing follows the recorded (log) times scaled by ``rate``; a dedicated thread sleeps until each
+message is due, so the executor stays free for the services.  ``rate: 0`` publishes as fast as the
+subscribers take it: every ``FLOW_BLOCK`` messages it waits until every reliable subscriber has
+acknowledged them (with a reliable keep-all subscriber -- ``imu_qos: reliable`` on the nodes --
+nothing is lost).  At the end of the bag it waits for acknowledgements, logs a summary with the
+pacing error, and exits 0 (``exit_at_end``) or starts again (``loop``).
+
+Services (private, e.g. ``/replay/pause``): ``~/pause``, ``~/resume`` (std_srvs/Trigger),
+``~/set_paused`` (std_srvs/SetBool).  ``rate`` and ``loop`` may be changed at run time with
+``set_parameters``.
+"""
+
+from __future__ import annotations
+
+import queue
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from rclpy.duration import Duration
+from rclpy.node import Node
+from std_srvs.srv import SetBool, Trigger
+
+from .. import params as P
+from ..bagio import ImuBagReader
+from ..conversions import Clock, Imu, Temperature, clock_msg
+from ..core.errors import ConfigError, SubseaImuError
+from ..core.frames import NS_PER_S
+from ..qos import clock_qos, imu_publisher_qos
+from ._main import ExitRequest, run
+
+__all__ = ["ReplayNode", "PacingStats", "main"]
+
+FLOW_BLOCK = 64  # rate 0: messages between waits for acknowledgement
+PREFETCH = 4096  # messages read ahead of the publisher by the reader thread
+SWITCH_INTERVAL_S = 0.0005  # GIL switch interval: a due message waits at most this for the GIL
+_END = object()
+
+
+@dataclass
+class PacingStats:
+    """Send-time error per published Imu message: |(send - start) - (recorded - start) / rate|."""
+
+    errors_ns: list[int] = field(default_factory=list)
+
+    def add(self, err_ns: int) -> None:
+        self.errors_ns.append(abs(int(err_ns)))
+
+    def summary(self) -> dict:
+        if not self.errors_ns:
+            return {"n": 0, "median_ms": float("nan"), "p99_ms": float("nan"), "max_ms": float("nan")}
+        e = np.asarray(self.errors_ns, dtype=np.float64) / 1e6
+        return {"n": int(e.size), "median_ms": float(np.median(e)), "p99_ms": float(np.percentile(e, 99)),
+                "max_ms": float(e.max())}
+
+
+class ReplayNode(Node):
+    """Bag replay node (see module docstring).  ``defaults`` replaces parameter defaults."""
+
+    def __init__(self, exit_request: ExitRequest | None = None, *, defaults=None, **node_kw):
+        super().__init__("replay", **node_kw)
+        self._exit = exit_request or ExitRequest()
+        self.cfg = P.ReplayConfig.from_values(P.declare(self, P.REPLAY, defaults))
+        self._reader = ImuBagReader(self.cfg.bag, self.cfg.topic or None)
+        r = self._reader
+        self._topics = [r.topic] + ([r.temperature_topic] if r.temperature_topic else [])
+        qos = imu_publisher_qos(self.cfg.qos_reliability, self.cfg.qos_depth)
+        self.imu_pub = self.create_publisher(Imu, "imu/data_raw", qos)
+        self.temp_pub = self.create_publisher(Temperature, "imu/temperature", qos) if r.temperature_topic else None
+        self.clock_pub = self.create_publisher(Clock, "/clock", clock_qos()) if self.cfg.publish_clock else None
+        self._pubs = {r.topic: self.imu_pub}
+        if r.temperature_topic:
+            self._pubs[r.temperature_topic] = self.temp_pub
+        self.create_service(Trigger, "~/pause", self._srv_pause)
+        self.create_service(Trigger, "~/resume", self._srv_resume)
+        self.create_service(SetBool, "~/set_paused", self._srv_set_paused)
+        self.add_on_set_parameters_callback(P.on_set(P.REPLAY, self._apply_params))
+
+        # playback state, shared with the thread under _cv
+        self._cv = threading.Condition()
+        self._rate = self.cfg.rate
+        self._loop = self.cfg.loop
+        self._progress_period = self.cfg.progress_period
+        self._paused = False
+        self._stop = False
+        self._anchor_wall_ns = 0
+        self._anchor_bag_ns = 0
+        self.published = 0  # Imu messages published (all loops)
+        self.published_total = 0  # every message published on the IMU/temperature topics
+        self.loops_done = 0
+        self.finished = threading.Event()
+        self.pacing = PacingStats()
+        self.get_logger().info(
+            f"bag {r.path} ({r.storage}): {r.message_count} Imu messages on {r.topic}"
+            + (f", temperature on {r.temperature_topic}" if r.temperature_topic else "")
+            + f"; rate {self._rate:g}{', loop' if self._loop else ''}"
+            + (f", start_offset {self.cfg.start_offset:g} s" if self.cfg.start_offset else "")
+        )
+        if sys.getswitchinterval() > SWITCH_INTERVAL_S:
+            sys.setswitchinterval(SWITCH_INTERVAL_S)
+        self._thread = threading.Thread(target=self._play_guarded, name="replay", daemon=True)
+        self._thread.start()
+
+    # -- run-time control ------------------------------------------------------------------------
+    def _reanchor(self, now_ns: int) -> None:
+        """Keep the current bag position when the rate or pause state changes (holding _cv)."""
+        if self._rate > 0 and not self._paused:
+            self._anchor_bag_ns += int((now_ns - self._anchor_wall_ns) * self._rate)
+        self._anchor_wall_ns = now_ns
+
+    def _apply_params(self, changes: dict) -> None:
+        with self._cv:
+            now = time.monotonic_ns()
+            if "rate" in changes:
+                self._reanchor(now)
+                self._rate = changes["rate"]
+                self.get_logger().info(f"rate set to {self._rate:g}")
+            if "loop" in changes:
+                self._loop = changes["loop"]
+            if "progress_period" in changes:
+                self._progress_period = changes["progress_period"]
+            self._cv.notify_all()
+
+    def set_paused(self, paused: bool) -> str:
+        with self._cv:
+            if paused == self._paused:
+                return "already paused" if paused else "not paused"
+            now = time.monotonic_ns()
+            self._reanchor(now)
+            self._paused = paused
+            self._cv.notify_all()
+        msg = "paused" if paused else "resumed"
+        self.get_logger().info(f"{msg} after {self.published} Imu messages")
+        return msg
+
+    @property
+    def paused(self) -> bool:
+        return self._paused
+
+    def _srv_pause(self, _req, resp):
+        resp.message = self.set_paused(True)
+        resp.success = True
+        return resp
+
+    def _srv_resume(self, _req, resp):
+        resp.message = self.set_paused(False)
+        resp.success = True
+        return resp
+
+    def _srv_set_paused(self, req, resp):
+        resp.message = self.set_paused(bool(req.data))
+        resp.success = True
+        return resp
+
+    # -- the playback thread ---------------------------------------------------------------------
+    def _play_guarded(self) -> None:
+        try:
+            code = self._play()
+        except SubseaImuError as err:
+            self.get_logger().error(str(err))
+            code = err.exit_code
+        except Exception as err:
+            if self._stop:
+                return
+            self.get_logger().error(f"replay failed: {type(err).__name__}: {err}")
+            code = 1
+        self.finished.set()
+        if code is None:
+            return
+        if code != 0 or self.cfg.exit_at_end:
+            self._exit.request(code)
+
+    def _wait(self, predicate, timeout_s: float | None) -> bool:
+        """Wait (interruptibly) until predicate() or stop; False on timeout or stop."""
+        deadline = None if not timeout_s else time.monotonic() + timeout_s
+        with self._cv:
+            while not self._stop and not predicate():
+                remaining = None if deadline is None else deadline - time.monotonic()
+                if remaining is not None and remaining <= 0:
+                    return False
+                self._cv.wait(0.01 if remaining is None else min(0.01, remaining))
+            return not self._stop
+
+    def _play(self) -> int | None:
+        n_wait = self.cfg.wait_for_subscribers
+        if n_wait:
+            self.get_logger().info(f"waiting for {n_wait} subscription(s) on {self.imu_pub.topic_name}")
+            ok = self._wait(lambda: self.imu_pub.get_subscription_count() >= n_wait,
+                            self.cfg.wait_for_subscribers_timeout)
+            if self._stop:
+                return None
+            if not ok:
+                raise ConfigError(
+                    f"only {self.imu_pub.get_subscription_count()} of {n_wait} subscriptions on "
+                    f"{self.imu_pub.topic_name} after {self.cfg.wait_for_subscribers_timeout:g} s"
+                )
+        while True:
+            t_wall0 = time.monotonic()
+            n_before = self.published
+            self._play_once()
+            if self._stop:
+                return None
+            self._drain()
+            self.loops_done += 1
+            st = self.pacing.summary()
+            dur = time.monotonic() - t_wall0
+            pacing = (f"; pacing |send - recorded| median {st['median_ms']:.3f} ms, p99 {st['p99_ms']:.3f} ms"
+                      if self._rate > 0 and st["n"] else "")
+            self.get_logger().info(
+                f"end of bag: {self.published - n_before} Imu messages in {dur:.2f} s "
+                f"({(self.published - n_before) / max(dur, 1e-9):.0f}/s){pacing}"
+            )
+            if not self._loop:
+                return 0
+            self.get_logger().info("loop: starting again")
+
+    def _drain(self) -> None:
+        timeout = Duration(seconds=self.cfg.ack_timeout)
+        for pub in self._pubs.values():
+            if not pub.wait_for_all_acked(timeout):
+                self.get_logger().warning(
+                    f"{pub.topic_name}: not every subscriber acknowledged within {self.cfg.ack_timeout:g} s"
+                )
+
+    def _read_ahead(self, out: queue.Queue, skip_before: int) -> None:
+        """Reader thread: bag messages (from ``skip_before``) into ``out``, then _END or the error."""
+        try:
+            for msg in self._reader.iter_raw(self._topics):
+                if self._stop:
+                    return
+                if msg.log_time_ns >= skip_before:
+                    while not self._stop:
+                        try:
+                            out.put(msg, timeout=0.1)
+                            break
+                        except queue.Full:
+                            continue
+            out.put(_END)
+        except BaseException as err:
+            out.put(err)
+
+    def _messages(self, skip_before: int):
+        q: queue.Queue = queue.Queue(maxsize=PREFETCH)
+        reader = threading.Thread(target=self._read_ahead, args=(q, skip_before), name="replay-read",
+                                  daemon=True)
+        reader.start()
+        try:
+            while not self._stop:
+                try:
+                    item = q.get(timeout=0.1)
+                except queue.Empty:
+                    continue
+                if item is _END:
+                    return
+                if isinstance(item, BaseException):
+                    raise item
+                yield item
+        finally:
+            reader.join(timeout=5.0)
+
+    def _play_once(self) -> None:
+        r = self._reader
+        skip_before = r.start_ns + int(round(self.cfg.start_offset * NS_PER_S))
+        first = True
+        imu_topic = r.topic
+        clock_pub = self.clock_pub
+        last_progress = time.monotonic()
+        since_flow = 0
+        for msg in self._messages(skip_before):
+            t = msg.log_time_ns
+            with self._cv:
+                if first:
+                    self._anchor_wall_ns = time.monotonic_ns()
+                    self._anchor_bag_ns = t
+                    first = False
+                while not self._stop:
+                    if self._paused:
+                        self._cv.wait(0.1)
+                        continue
+                    if self._rate <= 0:
+                        break
+                    due = self._anchor_wall_ns + int((t - self._anchor_bag_ns) / self._rate)
+                    remaining = due - time.monotonic_ns()
+                    if remaining <= 0:
+                        break
+                    self._cv.wait(remaining / NS_PER_S)
+                if self._stop:
+                    return
+                rate = self._rate
+                due = self._anchor_wall_ns + int((t - self._anchor_bag_ns) / rate) if rate > 0 else 0
+            if clock_pub is not None:
+                clock_pub.publish(clock_msg(t))
+            self._pubs[msg.topic].publish(msg.cdr)
+            if rate > 0 and msg.topic == imu_topic:
+                self.pacing.add(time.monotonic_ns() - due)
+            self.published_total += 1
+            if msg.topic == imu_topic:
+                self.published += 1
+            if rate <= 0:
+                since_flow += 1
+                if since_flow >= FLOW_BLOCK:
+                    since_flow = 0
+                    self._pubs[imu_topic].wait_for_all_acked(Duration(seconds=self.cfg.ack_timeout))
+            if self._progress_period > 0:
+                now = time.monotonic()
+                if now - last_progress >= self._progress_period:
+                    last_progress = now
+                    self.get_logger().info(
+                        f"{self.published}/{r.message_count * (self.loops_done + 1)} Imu messages, "
+                        f"bag time {(t - r.start_ns) / NS_PER_S:.2f} s"
+                    )
+
+    def destroy_node(self):
+        with self._cv:
+            self._stop = True
+            self._cv.notify_all()
+        if self._thread.is_alive() and threading.current_thread() is not self._thread:
+            self._thread.join(timeout=5.0)
+        self._reader.close()
+        return super().destroy_node()
+
+
+def main(args=None) -> int:
+    return run([lambda ex: ReplayNode(ex)], name="replay", args=args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,323 @@
+"""ROS parameters: declared once with descriptors, validated into frozen dataclasses.
+
+Each node has a table of :class:`Spec` (name, default, description, range / choices, read-only).
+:func:`declare` declares them on the node (``ParameterDescriptor`` with the description and the
+range, ``read_only=True`` where a change at run time makes no sense) and returns the validated
+values; a bad value -- out of range, wrong type, unknown choice -- raises
+:class:`~subsea_imu_ros.core.errors.ConfigError` with the reason, so the node refuses to start.
+:func:`on_set` builds the ``add_on_set_parameters_callback`` handler: it validates each change
+against the same table and then asks the node (``apply``) whether it accepts it, answering
+``SetParametersResult(successful, reason)``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, fields
+from typing import Any
+
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.exceptions import ParameterException
+
+from .core.errors import ConfigError, SubseaImuError
+from .core.frames import NAV_FRAMES, STANDARD_GRAVITY_MPS2
+from .qos import IMU_QOS_CHOICES, RELIABILITY_CHOICES
+
+__all__ = [
+    "Spec",
+    "declare",
+    "validate",
+    "on_set",
+    "ReplayConfig",
+    "CalibrationConfig",
+    "IntegratorConfig",
+    "SummaryConfig",
+    "REPLAY",
+    "CALIBRATION",
+    "INTEGRATOR",
+    "SUMMARY",
+    "spec_table",
+]
+
+
+@dataclass(frozen=True)
+class Spec:
+    """One parameter: ``default`` fixes its type; optional closed range ``lo..hi`` or ``choices``."""
+
+    name: str
+    default: Any
+    description: str
+    read_only: bool = False
+    lo: float | None = None
+    hi: float | None = None
+    choices: tuple | None = None
+
+    def descriptor(self) -> ParameterDescriptor:
+        d = ParameterDescriptor(description=self.description, read_only=self.read_only)
+        if self.choices:
+            d.additional_constraints = "one of: " + ", ".join(map(str, self.choices))
+        if self.lo is not None or self.hi is not None:
+            lo = -1e308 if self.lo is None else self.lo
+            hi = 1e308 if self.hi is None else self.hi
+            if isinstance(self.default, bool):
+                pass
+            elif isinstance(self.default, int):
+                d.integer_range = [IntegerRange(from_value=int(max(lo, -(2**62))),
+                                                to_value=int(min(hi, 2**62)), step=0)]
+            elif isinstance(self.default, float):
+                d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+        return d
+
+    def check(self, value: Any) -> Any:
+        """The value if valid for this spec, else ConfigError with the reason."""
+        want = type(self.default)
+        if want is float and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if not isinstance(value, want) or (want is int and isinstance(value, bool)):
+            raise ConfigError(
+                f"parameter {self.name!r} must be a {want.__name__} (e.g. {self.default!r}), got {value!r}"
+            )
+        if self.choices is not None and value not in self.choices:
+            raise ConfigError(f"parameter {self.name!r} must be one of {list(self.choices)}, got {value!r}")
+        if want in (int, float):
+            if value != value:  # NaN
+                raise ConfigError(f"parameter {self.name!r} must be a number, got NaN")
+            if self.lo is not None and value < self.lo:
+                raise ConfigError(f"parameter {self.name!r} must be >= {self.lo}, got {value!r}")
+            if self.hi is not None and value > self.hi:
+                raise ConfigError(f"parameter {self.name!r} must be <= {self.hi}, got {value!r}")
+        return value
+
+
+def _with_defaults(specs: Iterable[Spec], defaults: Mapping[str, Any] | None) -> list[Spec]:
+    """The table with some defaults replaced (the pipeline's own defaults, e.g. reliable QoS)."""
+    out = []
+    for s in specs:
+        if defaults and s.name in defaults:
+            s = Spec(s.name, defaults[s.name], s.description, s.read_only, s.lo, s.hi, s.choices)
+        out.append(s)
+    return out
+
+
+def declare(node, specs: Iterable[Spec], defaults: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Declare every spec on ``node`` and return ``{name: validated value}``.
+
+    Raises ConfigError (with the parameter's name and the reason) for any bad value, including
+    rclpy's own type and range refusals, so the caller can log it and exit non-zero.
+    """
+    values = {}
+    for s in _with_defaults(specs, defaults):
+        try:
+            p = node.declare_parameter(s.name, s.default, s.descriptor())
+        except ParameterException as err:
+            raise ConfigError(f"parameter {s.name!r}: {err}") from err
+        values[s.name] = s.check(p.value)
+    return values
+
+
+def validate(specs: Iterable[Spec], values: Mapping[str, Any]) -> dict[str, Any]:
+    """Check ``values`` against ``specs`` (unknown names ignored); returns the checked subset."""
+    table = {s.name: s for s in specs}
+    return {k: table[k].check(v) for k, v in values.items() if k in table}
+
+
+def on_set(
+    specs: Iterable[Spec], apply: Callable[[dict[str, Any]], None] | None = None
+) -> Callable[[list], SetParametersResult]:
+    """An ``add_on_set_parameters_callback`` handler for this table.
+
+    Every changed parameter of the table is validated; then ``apply(changes)`` may refuse the whole
+    change by raising a :class:`SubseaImuError` (e.g. a calibration file that does not load), whose
+    message becomes the ``reason``.  Parameters outside the table (``use_sim_time``) pass through.
+    """
+    table = {s.name: s for s in specs}
+
+    def callback(params) -> SetParametersResult:
+        changes = {}
+        try:
+            for p in params:
+                if p.name in table:
+                    changes[p.name] = table[p.name].check(p.value)
+            if changes and apply is not None:
+                apply(changes)
+        except SubseaImuError as err:
+            return SetParametersResult(successful=False, reason=str(err))
+        return SetParametersResult(successful=True, reason="")
+
+    return callback
+
+
+def _config(cls, values: Mapping[str, Any]):
+    return cls(**{f.name: values[f.name] for f in fields(cls)})
+
+
+# -- the tables ----------------------------------------------------------------------------------
+_IMU_QOS = Spec(
+    "imu_qos", "sensor_data",
+    "QoS of the IMU subscriptions: sensor_data (best effort, matches any publisher) or reliable "
+    "(reliable + keep-all: lossless with a reliable publisher such as replay)",
+    read_only=True, choices=IMU_QOS_CHOICES,
+)
+_AZIMUTH = Spec(
+    "initial_azimuth_deg", 0.0,
+    "azimuth of body +y (the reference mark) at release, degrees clockwise from north",
+    read_only=True, lo=-360.0, hi=360.0,
+)
+_GRAVITY = Spec("gravity_mps2", STANDARD_GRAVITY_MPS2, "local gravity magnitude, m/s^2",
+                read_only=True, lo=9.7, hi=9.9)
+_NAV = Spec("nav_frame", "enu", "published navigation frame: enu -> 'odom', ned -> 'odom_ned'",
+            read_only=True, choices=tuple(NAV_FRAMES))
+
+REPLAY = (
+    Spec("bag", "", "path of the bag: rosbag2 directory (mcap or sqlite3) or ROS 1 .bag file",
+         read_only=True),
+    Spec("topic", "", "Imu topic in the bag; empty: the only one", read_only=True),
+    Spec("rate", 1.0, "playback rate factor on recorded time; 0 = as fast as the subscribers take it "
+         "(reliable, waits for acknowledgements, loses nothing)", lo=0.0, hi=1000.0),
+    Spec("loop", False, "start again at the end of the bag"),
+    Spec("start_offset", 0.0, "skip this many seconds from the start of the bag", read_only=True, lo=0.0),
+    Spec("publish_clock", False, "publish rosgraph_msgs/Clock on /clock from the recorded time",
+         read_only=True),
+    Spec("wait_for_subscribers", 0, "wait until imu/data_raw has this many subscriptions before starting",
+         read_only=True, lo=0, hi=1000),
+    Spec("wait_for_subscribers_timeout", 30.0, "give up waiting for subscribers after this many seconds "
+         "(the node then exits with an error); 0 = wait forever", read_only=True, lo=0.0),
+    Spec("qos_reliability", "reliable", "reliability of the published IMU topics", read_only=True,
+         choices=RELIABILITY_CHOICES),
+    Spec("qos_depth", 1000, "history depth of the published IMU topics", read_only=True, lo=1, hi=100000),
+    Spec("exit_at_end", True, "shut down (exit 0) at the end of the bag unless looping", read_only=True),
+    Spec("progress_period", 5.0, "seconds between progress log lines (0 = none)", lo=0.0),
+    Spec("ack_timeout", 10.0, "end of bag / rate 0: seconds to wait for subscribers to acknowledge",
+         read_only=True, lo=0.0),
+)
+
+CALIBRATION = (
+    Spec("calibration_file", "", "YAML calibration (subsea-imu calibrate); empty = identity. "
+         "Reloaded when changed; a bad file is refused and the old calibration kept"),
+    _IMU_QOS,
+    Spec("qos_reliability", "reliable", "reliability of imu/data_calibrated", read_only=True,
+         choices=RELIABILITY_CHOICES),
+    Spec("temperature_timeout", 5.0, "seconds after which a temperature reading is considered stale "
+         "(the temperature model is then evaluated at the last reading, with a warning)", lo=0.0),
+    Spec("log_throttle", 5.0, "minimum seconds between repeated warnings (dropped NaN/Inf samples)",
+         lo=0.0),
+)
+
+INTEGRATOR = (
+    _AZIMUTH,
+    _NAV,
+    _GRAVITY,
+    _IMU_QOS,
+    Spec("child_frame_id", "base_link", "body frame of the published odometry", read_only=True),
+    Spec("path_decimation", 10, "keep every n-th state in strapdown/path", lo=1, hi=100000),
+    Spec("path_period", 1.0, "seconds (wall) between strapdown/path publications", lo=0.01),
+    Spec("odometry_decimation", 1, "publish every n-th state on strapdown/odometry", lo=1, hi=100000),
+    Spec("gap_factor", 3.0, "a stamp step larger than this many nominal periods is reported as a gap",
+         read_only=True, lo=1.1),
+    Spec("correct_after_rest", True, "after the rest following impact, re-integrate the buffered "
+         "launch with the in-run biases and republish (strapdown/corrected/*)", read_only=True),
+    Spec("buffer_max_samples", 2_000_000, "samples kept for the corrected re-integration", read_only=True,
+         lo=1000),
+)
+
+SUMMARY = (
+    _AZIMUTH,
+    _NAV,
+    _GRAVITY,
+    _IMU_QOS,
+    Spec("publish_result", True, "also publish the summary JSON once on launch_summary/result "
+         "(std_msgs/String, transient-local) when complete, again if it changes", read_only=True),
+    Spec("result_period", 1.0, "seconds between checks for a complete launch (for the topic)", lo=0.05),
+    Spec("buffer_max_samples", 2_000_000, "samples kept for the summary", read_only=True, lo=1000),
+)
+
+
+def spec_table(specs: Iterable[Spec]) -> str:
+    """Markdown table of a parameter table (for the README / msg_conventions)."""
+    rows = ["| parameter | default | read-only | description |", "|---|---|---|---|"]
+    for s in specs:
+        extra = f" (one of {', '.join(s.choices)})" if s.choices else ""
+        if s.lo is not None or s.hi is not None:
+            extra += f" [{'' if s.lo is None else s.lo}..{'' if s.hi is None else s.hi}]"
+        rows.append(f"| `{s.name}` | `{s.default!r}` | {'yes' if s.read_only else 'no'} | {s.description}{extra} |")
+    return "\n".join(rows)
+
+
+@dataclass(frozen=True)
+class ReplayConfig:
+    bag: str
+    topic: str
+    rate: float
+    loop: bool
+    start_offset: float
+    publish_clock: bool
+    wait_for_subscribers: int
+    wait_for_subscribers_timeout: float
+    qos_reliability: str
+    qos_depth: int
+    exit_at_end: bool
+    progress_period: float
+    ack_timeout: float
+
+    @classmethod
+    def from_values(cls, values: Mapping[str, Any]) -> ReplayConfig:
+        cfg = _config(cls, values)
+        if not cfg.bag:
+            raise ConfigError("parameter 'bag' is required (path of a rosbag2 directory or ROS 1 .bag)")
+        return cfg
+
+
+@dataclass(frozen=True)
+class CalibrationConfig:
+    calibration_file: str
+    imu_qos: str
+    qos_reliability: str
+    temperature_timeout: float
+    log_throttle: float
+
+    @classmethod
+    def from_values(cls, values: Mapping[str, Any]) -> CalibrationConfig:
+        return _config(cls, values)
+
+
+@dataclass(frozen=True)
+class IntegratorConfig:
+    initial_azimuth_deg: float
+    nav_frame: str
+    gravity_mps2: float
+    imu_qos: str
+    child_frame_id: str
+    path_decimation: int
+    path_period: float
+    odometry_decimation: int
+    gap_factor: float
+    correct_after_rest: bool
+    buffer_max_samples: int
+
+    @classmethod
+    def from_values(cls, values: Mapping[str, Any]) -> IntegratorConfig:
+        return _config(cls, values)
+
+    @property
+    def odom_frame(self) -> str:
+        return NAV_FRAMES[self.nav_frame]
+
+
+@dataclass(frozen=True)
+class SummaryConfig:
+    initial_azimuth_deg: float
+    nav_frame: str
+    gravity_mps2: float
+    imu_qos: str
+    publish_result: bool
+    result_period: float
+    buffer_max_samples: int
+
+    @classmethod
+    def from_values(cls, values: Mapping[str, Any]) -> SummaryConfig:
+        return _config(cls, values)

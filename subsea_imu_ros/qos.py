@@ -1,0 +1,109 @@
+"""Every QoS profile of the package, chosen in one place.
+
+Matching rules that drive these choices (DDS request/offered): a BEST_EFFORT subscription matches
+both reliable and best-effort publishers; a RELIABLE subscription matches only reliable ones.  A
+TRANSIENT_LOCAL subscription needs a TRANSIENT_LOCAL publisher; a VOLATILE one matches both.
+
+* IMU publishers (replay, calibration) are RELIABLE by default, so every kind of subscriber gets
+  the data; the replay's reliability is a parameter (``qos_reliability``) for stacks that want
+  sensor-data semantics.
+* IMU subscriptions default to the sensor-data profile (best effort, shallow): they then match any
+  driver.  ``imu_qos: reliable`` selects RELIABLE + KEEP_ALL: together with a reliable publisher
+  this gives back-pressure, nothing is dropped -- the mode for bag replay at ``rate: 0``.
+* ``strapdown/path`` and the summary result topic are TRANSIENT_LOCAL (depth 1) so a late joiner
+  gets the latest one.
+* ``/clock`` is the usual clock profile (best effort would lose ticks under load; ROS 2's own
+  ``ros2 bag play --clock`` publishes it reliable with a small depth).
+"""
+
+from __future__ import annotations
+
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
+
+from .core.errors import ConfigError
+
+__all__ = [
+    "IMU_QOS_CHOICES",
+    "RELIABILITY_CHOICES",
+    "imu_publisher_qos",
+    "imu_subscription_qos",
+    "latched_qos",
+    "clock_qos",
+    "odometry_qos",
+]
+
+IMU_QOS_CHOICES = ("sensor_data", "reliable")
+RELIABILITY_CHOICES = ("reliable", "best_effort")
+
+
+def imu_publisher_qos(reliability: str = "reliable", depth: int = 1000) -> QoSProfile:
+    """Publisher profile for IMU / temperature streams.
+
+    ``reliable`` uses KEEP_ALL so a slow reliable subscriber blocks the writer instead of losing
+    samples (``depth`` then only sizes the resource limits); ``best_effort`` is KEEP_LAST(depth).
+    """
+    if reliability == "reliable":
+        return QoSProfile(
+            history=HistoryPolicy.KEEP_ALL,
+            depth=depth,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.VOLATILE,
+        )
+    if reliability == "best_effort":
+        return QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=depth,
+            reliability=ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.VOLATILE,
+        )
+    raise ConfigError(f"qos_reliability must be one of {RELIABILITY_CHOICES}, got {reliability!r}")
+
+
+def imu_subscription_qos(kind: str = "sensor_data") -> QoSProfile:
+    """Subscription profile for IMU / temperature streams: ``sensor_data`` or ``reliable``."""
+    if kind == "sensor_data":
+        return qos_profile_sensor_data
+    if kind == "reliable":
+        return QoSProfile(
+            history=HistoryPolicy.KEEP_ALL,
+            depth=1000,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.VOLATILE,
+        )
+    raise ConfigError(f"imu_qos must be one of {IMU_QOS_CHOICES}, got {kind!r}")
+
+
+def latched_qos() -> QoSProfile:
+    """Transient-local, reliable, depth 1: the last Path / summary for late joiners."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=1,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
+
+
+def clock_qos() -> QoSProfile:
+    """``/clock``: reliable, volatile, depth 10 (matches rclpy's time-source subscription)."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=10,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE,
+    )
+
+
+def odometry_qos() -> QoSProfile:
+    """Odometry: reliable, volatile, KEEP_LAST(100)."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=100,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE,
+    )

@@ -1,0 +1,83 @@
+"""Installed executables (colcon install, as `ros2 run` finds them) in subprocesses: they run
+against a bag, end with exit 0 at the end or on SIGINT/SIGTERM, print no traceback, and refuse bad
+parameters with the reason and a non-zero status."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import time
+
+import pytest
+from conftest import installed_executable
+from ros_fixtures import short_drop, write_session_bag
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.fixture(scope="module")
+def drop_bag(tmp_path_factory):
+    return write_session_bag(short_drop(), tmp_path_factory.mktemp("exe") / "drop")
+
+
+def _start(colcon_install, ros_env, name, *params):
+    args = [str(installed_executable(colcon_install, name)), "--ros-args"]
+    for p in params:
+        args += ["-p", p]
+    return subprocess.Popen(args, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def _wait_for_line(proc, needle, timeout_s=30.0) -> list[str]:
+    """Read the process output until a line contains ``needle`` (bounded); returns lines so far."""
+    import selectors
+
+    lines: list[str] = []
+    sel = selectors.DefaultSelector()
+    sel.register(proc.stdout, selectors.EVENT_READ)
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if not sel.select(timeout=0.2):
+            if proc.poll() is not None:
+                break
+            continue
+        line = proc.stdout.readline()
+        if not line:
+            break
+        lines.append(line)
+        if needle in line:
+            return lines
+    raise AssertionError(f"{needle!r} not seen within {timeout_s} s:\n{''.join(lines)}")
+
+
+def _finish(proc, timeout_s=20.0) -> tuple[int, str]:
+    out, _ = proc.communicate(timeout=timeout_s)
+    return proc.returncode, out
+
+
+def test_replay_executable_plays_the_bag_and_exits_0(colcon_install, ros_env, drop_bag):
+    proc = _start(colcon_install, ros_env, "replay", f"bag:={drop_bag}", "rate:=0.0")
+    code, out = _finish(proc, 60)
+    assert code == 0, out
+    assert "end of bag: 1301 Imu messages" in out
+    assert "Traceback" not in out
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_replay_executable_ends_with_0_on_signal(colcon_install, ros_env, drop_bag, sig):
+    proc = _start(colcon_install, ros_env, "replay", f"bag:={drop_bag}", "rate:=0.5", "loop:=true")
+    lines = _wait_for_line(proc, "Imu messages on")
+    proc.send_signal(sig)
+    code, out = _finish(proc)
+    assert code == 0, "".join(lines) + out
+    assert "Traceback" not in out
+
+
+def test_replay_executable_refuses_a_bad_parameter_with_the_reason(colcon_install, ros_env, drop_bag):
+    proc = _start(colcon_install, ros_env, "replay", f"bag:={drop_bag}", "rate:=-2.0")
+    code, out = _finish(proc, 60)
+    assert code == 2, out
+    assert "rate" in out and "range" in out
+    assert "Traceback" not in out
+    proc = _start(colcon_install, ros_env, "replay", "bag:=/nonexistent/bag")
+    code, out = _finish(proc, 60)
+    assert code == 1 and "bag not found" in out and "Traceback" not in out
