@@ -165,12 +165,19 @@ def _finish(sensor, rng, kind, holds, hold_s, move_s, lead_s, temperature_c=None
     return imu, ref
 
 
-def temperature_sweep_session(sensor, rng, temps_c=(25, 15, 5, 0, 5, 15, 25, 35, 25), hold_s=20.0, move_s=2.0, lead_s=0.4):
-    """Climate chamber: at each temperature plateau a z-up and a z-down hold (flip inside the chamber)."""
+def temperature_sweep_session(sensor, rng, temps_c=(25, 15, 5, 0, 5, 15, 25, 35, 25), hold_s=15.0, move_s=2.0,
+                              lead_s=0.4, hysteresis_c=0.0):
+    """Climate chamber: at each temperature plateau the six +-axis-up holds (a cube turned inside the chamber).
+
+    hysteresis_c: the sensor's die lags the chamber by this much on the way down (reads as if warmer)
+    and leads on the way up -- a simple hysteresis the fit should report.
+    """
     holds = []
     for T in temps_c:
-        for sign in (1, -1):
-            holds.append((f"{T} C z{'+' if sign > 0 else '-'}up", _up_axis_quat(2, sign), np.zeros(3), {"temperature_c": float(T)}))
+        for axis in range(3):
+            for sign in (1, -1):
+                holds.append((f"{T} C {'xyz'[axis]}{'+' if sign > 0 else '-'}up", _up_axis_quat(axis, sign), np.zeros(3),
+                              {"temperature_c": float(T)}))
     t, f, w, segs = _session(holds, hold_s, move_s, lead_s, sensor.fs)
     # chamber temperature: steps between plateaus, smoothed (first-order lag 3 s)
     t_rel = t - t[0]
@@ -182,7 +189,9 @@ def temperature_sweep_session(sensor, rng, temps_c=(25, 15, 5, 0, 5, 15, 25, 35,
     a = 1.0 / (3.0 * sensor.fs)
     for i in range(1, len(T)):
         T[i] = T[i - 1] + a * (target[i] - T[i - 1])
-    imu = sensor.raw(t, f, w, rng, temperature_c=T)
+    dT = np.gradient(T)
+    die = T + hysteresis_c * np.sign(np.convolve(dT, np.ones(2001) / 2001, "same")) * (np.abs(dT).max() > 0)
+    imu = sensor.raw(t, f, w, rng, temperature_c=die)
     temp = TemperatureSamples(imu.t_ns[::10], T[::10])
     ref = {"schema": "subsea_imu_ros/bench_reference/1", "kind": "temperature_sweep", "gravity_mps2": G, "segments": segs}
     return imu, ref, temp
