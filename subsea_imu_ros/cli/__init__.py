@@ -28,6 +28,7 @@ from ..core.errors import SubseaImuError
 COMMANDS: dict[str, str] = {
     "import": "import_csv",
     "info": "info",
+    "simulate": "simulate",
 }
 
 

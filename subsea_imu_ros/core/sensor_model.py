@@ -3,7 +3,11 @@
 Convention -- the inverse of the calibration model ``f_cal = M_a (f_raw - b_a(T))``::
 
     raw = K(T) @ true + b + c_b (T - T_ref) + h * m(t) + d(t) + w       (then saturate, quantise)
-    K(T) = diag(1 + s + c_s (T - T_ref)) @ (I + N),      M = K(T_ref)^-1
+    K(T) = diag(1 + c_s (T - T_ref)) @ diag(1 + s) @ (I + N),      M = K(T_ref)^-1
+
+so that ``M(T) = K(T)^-1 = M diag(1 / (1 + c_s (T - T_ref)))`` -- exactly the calibration's
+``M_a(T) = M_a diag(1 / (1 + s_a(T)))`` with the relative scale change ``s_a(T) = c_s (T - T_ref)``
+and bias ``b_a(T) = b + c_b (T - T_ref)`` (``core/calibration.py``),
 
 per triad (accelerometer: ``f``, m/s^2; gyro: ``omega``, rad/s), where
 
@@ -185,7 +189,7 @@ class _TriadRealization:
 
     def K(self, dT=0.0) -> np.ndarray:
         """Raw-from-true matrix at temperature offset dT (scalar), 3x3."""
-        return np.diag(1.0 + self.s + self.c_s * dT) @ (np.eye(3) + self.N)
+        return np.diag((1.0 + self.c_s * dT) * (1.0 + self.s)) @ (np.eye(3) + self.N)
 
     def M(self) -> np.ndarray:
         """True-from-(raw - bias) matrix at the reference temperature (the calibration's M)."""
@@ -231,7 +235,7 @@ class SensorRealization:
         real: _TriadRealization = getattr(self, name)
         n = true.shape[0]
         dT = temp_c - m.reference_temperature_c
-        scale = 1.0 + real.s[None, :] + real.c_s[None, :] * dT[:, None]
+        scale = (1.0 + real.c_s[None, :] * dT[:, None]) * (1.0 + real.s[None, :])
         raw = scale * (true @ (np.eye(3) + real.N).T)
         raw = raw + real.b[None, :] + real.c_b[None, :] * dT[:, None]
         if np.any(real.h != 0):
@@ -306,8 +310,9 @@ class SensorRealization:
         out: dict = {
             "preset": m.name,
             "seed": self.seed,
-            "convention": ("raw = inv(M) @ true * (1 + scale_temp_coeff*(T-T_ref)) + b + b_temp_coeff*(T-T_ref)"
-                           " + drift + noise; calibrated = M @ (raw - b(T)); see core/sensor_model.py"),
+            "convention": ("raw = diag(1 + scale_temp_coeff (T - T_ref)) inv(M) true + b + b_temp_coeff (T - T_ref)"
+                           " + hysteresis + drift + noise; calibrated = M diag(1/(1 + scale_temp_coeff (T - T_ref)))"
+                           " (raw - b(T)); see core/sensor_model.py"),
             "reference_temperature_c": m.reference_temperature_c,
         }
         for short, name in (("a", "accel"), ("g", "gyro")):

@@ -1,0 +1,159 @@
+"""``subsea-imu simulate``: a simulated drop or bench session -> rosbag2 bag + truth sidecars."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+HELP = "simulate a drop or a bench-test session (exact truth + sensor errors) into a rosbag2 bag"
+EXAMPLE = (
+    "subsea-imu simulate drop --preset mems --seed 1 --terminal-velocity 27.65 "
+    "--final-inclination 4.4 --final-azimuth 37.2 -o drop1_bag\n"
+    "  subsea-imu simulate tilt --preset mems --acq 2 --n-acq 2 -o tilt_bag\n"
+    "  subsea-imu simulate static --preset mems --duration 3600 --rate 100 -o allan_bag"
+)
+
+KINDS = ("drop", "tilt", "rate_table", "six_position", "static", "temperature_sweep")
+
+
+def _kind(text: str) -> str:
+    k = text.replace("-", "_")
+    if k not in KINDS:
+        raise argparse.ArgumentTypeError(f"unknown kind {text!r} (choose from {', '.join(KINDS)})")
+    return k
+
+
+def _floats(text: str) -> tuple[float, ...]:
+    try:
+        vals = tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"need comma-separated numbers, got {text!r}") from None
+    if not vals:
+        raise argparse.ArgumentTypeError("need at least one number")
+    return vals
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("kind", type=_kind, metavar="KIND", help=f"one of: {', '.join(KINDS)} (hyphens accepted)")
+    p.add_argument("-o", "--output", required=True, metavar="BAG", help="rosbag2 bag directory to create")
+    p.add_argument("--preset", default="mems", choices=("ideal", "mems", "tactical"),
+                   help="sensor error model (default mems)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (same seed, same bag)")
+    p.add_argument("--duration", type=float, metavar="S",
+                   help="drop: total record length (sets the rest time); static: record length; "
+                        "temperature_sweep: plateau and ramp length (settling: a quarter of it); other bench kinds: length of one acquisition")
+    p.add_argument("--rate", type=float, metavar="HZ", help="IMU sample rate (default 100)")
+    p.add_argument("--format", dest="storage", choices=("mcap", "sqlite3"), default="mcap")
+    p.add_argument("--odometry-rate", type=float, metavar="HZ",
+                   help="ground-truth odometry rate (default: every IMU sample; 0 = none)")
+    d = p.add_argument_group("drop parameters (see core/simulate.py DropParams)")
+    d.add_argument("--terminal-velocity", type=float, metavar="MPS", help="largest speed reached (default 27)")
+    d.add_argument("--fall-time", type=float, metavar="S", help="release to impact (default 8)")
+    d.add_argument("--hang", type=float, metavar="S", help="motionless hang before release (default 10)")
+    d.add_argument("--rest", type=float, metavar="S", help="motionless rest after penetration (default 15)")
+    d.add_argument("--penetration", type=float, metavar="S", help="impact/penetration duration (default 1.2)")
+    d.add_argument("--density-ratio", type=float, help="body/water density (default 4)")
+    d.add_argument("--spin-rate", type=float, metavar="DPS", help="fin spin rate at the largest speed (default 90)")
+    d.add_argument("--initial-azimuth", type=float, metavar="DEG", help="heading of body +y at release (default 0)")
+    d.add_argument("--final-inclination", type=float, metavar="DEG", help="default 4.4")
+    d.add_argument("--final-azimuth", type=float, metavar="DEG", help="tilt azimuth at rest (default 37.2)")
+    d.add_argument("--final-heading", type=float, metavar="DEG", help="heading at rest (default: follows the spin)")
+    d.add_argument("--nutation", type=float, metavar="DEG", help="coning amplitude in the fall (default 1.5)")
+    d.add_argument("--sway", type=float, metavar="DEG", help="rocking amplitude while hanging (default 0)")
+    d.add_argument("--gravity", type=float, metavar="MPS2", help="default 9.80665")
+    b = p.add_argument_group("bench parameters (see core/bench_sessions.py BenchParams)")
+    b.add_argument("--acq", type=float, metavar="S", help="length of one acquisition (default 10)")
+    b.add_argument("--n-acq", type=int, metavar="N", help="acquisitions per angle/rate/position (default 3)")
+    b.add_argument("--angles", type=_floats, metavar="DEG,...", help="tilt angles (default 0,15,...,90)")
+    b.add_argument("--rates", type=_floats, metavar="DPS,...", help="table rates (default ±10,±50,±100)")
+    b.add_argument("--temperatures", type=_floats, metavar="C,...", help="chamber plateaus (default 25,5,45,25)")
+    b.add_argument("--hysteresis", action="store_true",
+                   help="temperature hysteresis in the sensor (gyro 0.02 deg/s, accel 1 mg amplitude)")
+    o = p.add_argument_group("output")
+    o.add_argument("--json", action="store_true", help="print the truth sidecar (without params) as JSON")
+    o.add_argument("--quiet", action="store_true", help="no progress bar and no summary line")
+
+
+def _build(args):
+    from dataclasses import replace
+
+    from ..core.bench_sessions import BenchParams
+    from ..core.errors import ConfigError
+    from ..core.frames import DEG
+    from ..core.sensor_model import MILLI_G, preset
+    from ..core.simulate import DropParams
+
+    sensor = preset(args.preset)
+    if args.hysteresis:
+        sensor = sensor.replace(gyro=replace(sensor.gyro, hysteresis=0.02 * DEG),
+                                accel=replace(sensor.accel, hysteresis=1.0 * MILLI_G))
+    drop_opts = {"terminal_velocity_mps": args.terminal_velocity, "fall_time_s": args.fall_time,
+                 "hang_s": args.hang, "rest_s": args.rest, "penetration_s": args.penetration,
+                 "density_ratio": args.density_ratio, "spin_rate_dps": args.spin_rate,
+                 "initial_azimuth_deg": args.initial_azimuth, "final_inclination_deg": args.final_inclination,
+                 "final_azimuth_deg": args.final_azimuth, "final_heading_deg": args.final_heading,
+                 "nutation_amplitude_deg": args.nutation, "sway_amplitude_deg": args.sway,
+                 "gravity_mps2": args.gravity, "rate_hz": args.rate}
+    bench_opts = {"acq_s": args.acq, "n_acq": args.n_acq, "tilt_angles_deg": args.angles,
+                  "rates_dps": args.rates, "sweep_temperatures_c": args.temperatures, "rate_hz": args.rate,
+                  "gravity_mps2": args.gravity}
+    if args.kind == "drop":
+        used = {k: v for k, v in drop_opts.items() if v is not None}
+        unused = [k for k, v in bench_opts.items() if v is not None and k not in ("rate_hz", "gravity_mps2")]
+        if unused:
+            raise ConfigError(f"bench options given for a drop: {', '.join(unused)}")
+        drop = DropParams(**used)
+        if args.duration is not None:
+            rest = args.duration - drop.hang_s - drop.fall_time_s - drop.penetration_s
+            if rest <= 0:
+                raise ConfigError(f"--duration {args.duration} is shorter than hang + fall + penetration")
+            drop = replace(drop, rest_s=rest)
+        return sensor, drop, None
+    used = {k: v for k, v in bench_opts.items() if v is not None}
+    unused = [k for k, v in drop_opts.items() if v is not None and k not in ("rate_hz", "gravity_mps2")]
+    if unused:
+        raise ConfigError(f"drop options given for a {args.kind} session: {', '.join(unused)}")
+    if args.duration is not None:
+        if args.duration <= 0:
+            raise ConfigError("--duration must be > 0")
+        if args.kind == "temperature_sweep":
+            used.update(plateau_s=args.duration, ramp_s=args.duration, settle_s=args.duration / 4)
+        else:
+            used["static_duration_s" if args.kind == "static" else "acq_s"] = args.duration
+    return sensor, None, BenchParams(kind=args.kind, **used)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from ..core.errors import ConfigError
+    from ..core.simulate import simulate_session
+    from ..simbag import message_count, write_session
+    from .progress import progress_bar
+
+    out = Path(args.output)
+    if out.exists():
+        raise ConfigError(f"{out} exists already; not overwriting")
+    sensor, drop, bench = _build(args)
+    show = not (args.quiet or args.json)
+    with progress_bar(1, f"simulate {args.kind}", enabled=show) as bar:
+        session = simulate_session(args.kind, sensor, seed=args.seed, drop=drop, bench=bench)
+        bar.update(1)
+    total = message_count(session, args.odometry_rate)
+    with progress_bar(total, f"write {out.name}", enabled=show, unit=" msg") as bar:
+        write_session(session, out, storage=args.storage, progress=bar, odometry_rate_hz=args.odometry_rate)
+    truth = {k: v for k, v in session.truth.items() if k != "params"}
+    if args.json:
+        json.dump({"bag": str(out), "samples": len(session.imu), **truth}, sys.stdout, indent=1)
+        sys.stdout.write("\n")
+    elif not args.quiet:
+        head = f"wrote {out}: {args.kind}, {len(session.imu)} samples, preset {args.preset}, seed {args.seed}"
+        if args.kind == "drop":
+            head += (f"; truth: terminal {truth['terminal_velocity_mps']:.3f} m/s, inclination "
+                     f"{truth['final_inclination_deg']:.3f} deg, azimuth {truth['final_azimuth_deg']:.3f} deg, "
+                     f"heading {truth['final_heading_deg']:.3f} deg")
+        else:
+            head += f"; {len(session.reference.segments)} reference holds in reference.json"
+        print(head)
+    return 0
