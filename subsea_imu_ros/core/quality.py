@@ -1,0 +1,408 @@
+"""Sample quality: detect, count and explain what is wrong with IMU samples, and remove what cannot
+be used -- the one place these checks live (used by the launch summary, the CLI and the nodes).
+
+Interface (small on purpose):
+
+* :func:`check_samples` ``(imu, *, gap_factor=1.5, accel_limit_mps2=None, gyro_limit_radps=None)
+  -> QualityReport`` -- counts only, ``imu`` untouched;
+* :func:`clean_samples` ``(imu, ...) -> (ImuSamples, QualityReport)`` -- the same report, plus the
+  samples with the unusable ones removed: non-finite samples (NaN/Inf in ``omega_b`` or ``f_b``)
+  and every sample whose stamp is not later than all stamps before it (duplicates and time going
+  backwards; the first of equal stamps is kept).  What remains has strictly increasing stamps, so
+  every algorithm's ``dt`` (from the stamps) stays positive; removed samples become short gaps
+  that the integrators bridge (the trapezoid / rate reconstruction spans the longer interval);
+* :func:`quality_warnings` ``(report, segments=None) -> list[str]`` -- one plain sentence per
+  problem, saying what it does to the results; with the launch segments the sentence names the
+  phase (a saturated accelerometer during the impact clips the deceleration, a gap during the fall
+  loses speed, ...).  :attr:`QualityReport.warnings` is the same without phases.
+
+Definitions (all times from the header stamps ``t_ns``):
+
+* **nominal interval** -- the median of the positive stamp intervals, also computed per block of
+  :data:`BLOCK` intervals (``local``), so a record whose rate changes keeps the right reference;
+* **gap** -- an interval longer than ``gap_factor`` times the local nominal interval (the largest
+  of the block's median and its two neighbours', so a rate change is not a run of gaps); the
+  missing time of a gap is its length minus one nominal interval;
+* **rate change** -- consecutive blocks whose median intervals differ by more than
+  :data:`RATE_CHANGE_TOLERANCE` (10 %), sustained for at least two blocks;
+* **saturation** -- runs of at least ``min_saturation_run`` (3) consecutive samples of one channel
+  at the sensor limit: ``|x| >= limit`` when the limit is known (sensor range from the data sheet
+  or calibration), else pinned at exactly the channel's extreme value with ``|x|`` above a floor
+  (2 g, 1 rad/s) -- real noise never repeats the extreme exactly, a clipped channel does.
+
+Nothing here raises on bad samples: the report says what is wrong; callers decide (the summary
+raises :class:`DataError` only when too few usable samples remain).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .frames import NS_PER_S, STANDARD_GRAVITY_MPS2
+from .types import ImuSamples
+
+__all__ = [
+    "GAP_FACTOR",
+    "BLOCK",
+    "RATE_CHANGE_TOLERANCE",
+    "MIN_SATURATION_RUN",
+    "Gap",
+    "RateChange",
+    "SaturationRun",
+    "QualityReport",
+    "check_samples",
+    "clean_samples",
+    "quality_warnings",
+]
+
+GAP_FACTOR = 1.5
+BLOCK = 64
+RATE_CHANGE_TOLERANCE = 0.10
+MIN_SATURATION_RUN = 3
+_AUTO_FLOOR_ACCEL_MPS2 = 2.0 * STANDARD_GRAVITY_MPS2
+_AUTO_FLOOR_GYRO_RADPS = 1.0
+_AXES = "xyz"
+
+
+@dataclass(frozen=True)
+class Gap:
+    """An interval longer than ``gap_factor`` nominal intervals: starts after the sample at
+    ``t_start_ns`` and lasts ``duration_ns``; ``missing_s`` = duration - one nominal interval."""
+
+    t_start_ns: int
+    duration_ns: int
+    missing_s: float
+
+
+@dataclass(frozen=True)
+class RateChange:
+    """The sample rate changes near ``t_ns`` from ``rate_before_hz`` to ``rate_after_hz``."""
+
+    t_ns: int
+    rate_before_hz: float
+    rate_after_hz: float
+
+
+@dataclass(frozen=True)
+class SaturationRun:
+    """``n`` consecutive samples of one channel at its limit ``value`` (SI), from ``t_start_ns``
+    to ``t_end_ns`` (inclusive); ``sensor`` "accelerometer" | "gyro", ``axis`` 0..2."""
+
+    sensor: str
+    axis: int
+    value: float
+    n: int
+    t_start_ns: int
+    t_end_ns: int
+
+
+@dataclass(frozen=True)
+class QualityReport:
+    """Counts of every sample problem of one record (see the module docstring for definitions).
+
+    samples : samples given.   nonfinite : samples with NaN/Inf in omega_b or f_b.
+    duplicates : intervals == 0.   backwards : intervals < 0 (time going backwards).
+    out_of_order_dropped : samples :func:`clean_samples` removes for their stamps (duplicates and
+    samples not later than every earlier stamp).   largest_step_back_s : largest backward step.
+    usable : samples left after cleaning.   nominal_interval_s / nominal_rate_hz : median, None
+    with fewer than two usable samples.   gaps, rate_changes, saturation : the events.
+    """
+
+    samples: int
+    nonfinite: int = 0
+    duplicates: int = 0
+    backwards: int = 0
+    out_of_order_dropped: int = 0
+    largest_step_back_s: float = 0.0
+    usable: int = 0
+    nominal_interval_s: float | None = None
+    gaps: tuple[Gap, ...] = ()
+    rate_changes: tuple[RateChange, ...] = ()
+    saturation: tuple[SaturationRun, ...] = ()
+    gap_factor: float = GAP_FACTOR
+    t_first_ns: int | None = None
+    _warnings: tuple[str, ...] = field(default=(), repr=False)
+
+    @property
+    def nominal_rate_hz(self) -> float | None:
+        return None if not self.nominal_interval_s else 1.0 / self.nominal_interval_s
+
+    @property
+    def missing_s(self) -> float:
+        """Time lost in gaps, s."""
+        return float(sum(g.missing_s for g in self.gaps))
+
+    def saturated_samples(self, sensor: str, axis: int) -> int:
+        return int(sum(r.n for r in self.saturation if r.sensor == sensor and r.axis == axis))
+
+    @property
+    def clean(self) -> bool:
+        """True when nothing at all was found."""
+        return not (self.nonfinite or self.duplicates or self.backwards or self.gaps or self.rate_changes
+                    or self.saturation or self.samples == 0)
+
+    @property
+    def warnings(self) -> list[str]:
+        """One sentence per problem, without launch phases (see :func:`quality_warnings`)."""
+        return quality_warnings(self)
+
+    def to_dict(self) -> dict:
+        """Counts as plain JSON (no NaN): what the launch summary reports under ``quality``."""
+        largest = max(self.gaps, key=lambda g: g.duration_ns) if self.gaps else None
+        sat: dict[str, int] = {}
+        for r in self.saturation:
+            key = f"{r.sensor}_{_AXES[r.axis]}"
+            sat[key] = sat.get(key, 0) + r.n
+        return {
+            "samples": int(self.samples),
+            "usable_samples": int(self.usable),
+            "nonfinite_samples": int(self.nonfinite),
+            "duplicate_stamps": int(self.duplicates),
+            "backward_stamps": int(self.backwards),
+            "dropped_out_of_order": int(self.out_of_order_dropped),
+            "gaps": len(self.gaps),
+            "missing_s": float(self.missing_s),
+            "largest_gap_s": None if largest is None else largest.duration_ns / NS_PER_S,
+            "rate_changes": len(self.rate_changes),
+            "nominal_rate_hz": self.nominal_rate_hz,
+            "saturated_samples": sat,
+        }
+
+
+# -- detection ------------------------------------------------------------------------------------
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    if mask.size == 0:
+        return []
+    d = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist(), strict=True))
+
+
+def _usable_mask(imu: ImuSamples) -> tuple[np.ndarray, np.ndarray]:
+    """(finite, keep): finite samples, and those that are finite *and* later than every earlier
+    finite stamp (the strictly increasing running-maximum subsequence)."""
+    finite = np.isfinite(imu.omega_b).all(axis=1) & np.isfinite(imu.f_b).all(axis=1)
+    keep = finite.copy()
+    t = imu.t_ns[finite]
+    if t.size > 1:
+        prev_max = np.maximum.accumulate(t)[:-1]
+        ok = np.concatenate([[True], t[1:] > prev_max])
+        keep[np.flatnonzero(finite)] = ok
+    return finite, keep
+
+
+def _local_nominal(dt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-interval reference (max of the block median and its neighbours') and block medians."""
+    nb = max(1, -(-dt.size // BLOCK))
+    med = np.empty(nb)
+    for k in range(nb):
+        med[k] = np.median(dt[k * BLOCK:(k + 1) * BLOCK])
+    padded = np.concatenate([med[:1], med, med[-1:]])
+    ref_block = np.maximum(np.maximum(padded[:-2], padded[1:-1]), padded[2:])
+    return np.repeat(ref_block, BLOCK)[: dt.size], med
+
+
+def _rate_changes(med: np.ndarray, t: np.ndarray) -> list[RateChange]:
+    out: list[RateChange] = []
+    if med.size < 3:
+        return out
+    cur = med[0]
+    k = 1
+    while k < med.size - 1:
+        a, b = med[k], med[k + 1]
+        if (abs(a / cur - 1.0) > RATE_CHANGE_TOLERANCE and abs(b / cur - 1.0) > RATE_CHANGE_TOLERANCE
+                and abs(b / a - 1.0) <= RATE_CHANGE_TOLERANCE):
+            out.append(RateChange(int(t[min(k * BLOCK, t.size - 1)]), NS_PER_S / cur, NS_PER_S / b))
+            cur = b
+            k += 2
+            continue
+        k += 1
+    return out
+
+
+def _saturation(imu: ImuSamples, accel_limit, gyro_limit, min_run: int) -> list[SaturationRun]:
+    out: list[SaturationRun] = []
+    t = imu.t_ns
+    for sensor, data, limit, floor in (("accelerometer", imu.f_b, accel_limit, _AUTO_FLOOR_ACCEL_MPS2),
+                                       ("gyro", imu.omega_b, gyro_limit, _AUTO_FLOOR_GYRO_RADPS)):
+        if len(data) == 0:
+            continue
+        for ax in range(3):
+            x = data[:, ax]
+            if limit is not None:
+                tests = [(x >= limit, float(limit)), (x <= -limit, -float(limit))]
+            else:
+                tests = [(x == ext, float(ext)) for ext in {float(x.max()), float(x.min())} if abs(ext) >= floor]
+            for mask, value in tests:
+                for i0, i1 in _runs(mask):
+                    if i1 - i0 >= min_run:
+                        out.append(SaturationRun(sensor, ax, value, i1 - i0, int(t[i0]), int(t[i1 - 1])))
+    out.sort(key=lambda r: (r.t_start_ns, r.sensor, r.axis))
+    return out
+
+
+def _check(imu: ImuSamples, gap_factor, accel_limit_mps2, gyro_limit_radps, min_saturation_run):
+    if not gap_factor > 1.0:
+        from .errors import ConfigError
+
+        raise ConfigError(f"gap_factor must be > 1, got {gap_factor}")
+    for name, lim in (("accel_limit_mps2", accel_limit_mps2), ("gyro_limit_radps", gyro_limit_radps)):
+        if lim is not None and not (np.isfinite(lim) and lim > 0):
+            from .errors import ConfigError
+
+            raise ConfigError(f"{name} must be a positive number or None, got {lim}")
+    n = len(imu)
+    finite, keep = _usable_mask(imu)
+    dt_all = np.diff(imu.t_ns)
+    back = dt_all[dt_all < 0]
+    fields_: dict = {
+        "samples": n,
+        "nonfinite": int(n - finite.sum()),
+        "duplicates": int(np.count_nonzero(dt_all == 0)),
+        "backwards": int(back.size),
+        "largest_step_back_s": float(-back.min() / NS_PER_S) if back.size else 0.0,
+        "out_of_order_dropped": int(finite.sum() - keep.sum()),
+        "usable": int(keep.sum()),
+        "gap_factor": float(gap_factor),
+        "t_first_ns": int(imu.t_ns[0]) if n else None,
+    }
+    cleaned = imu[keep] if not keep.all() else imu
+    t = cleaned.t_ns
+    if t.size >= 2:
+        dt = np.diff(t)
+        ref, med = _local_nominal(dt)
+        fields_["nominal_interval_s"] = float(np.median(dt)) / NS_PER_S
+        gi = np.flatnonzero(dt > gap_factor * ref)
+        fields_["gaps"] = tuple(Gap(int(t[i]), int(dt[i]), float(dt[i] - ref[i]) / NS_PER_S) for i in gi)
+        fields_["rate_changes"] = tuple(_rate_changes(med, t))
+    fields_["saturation"] = tuple(_saturation(cleaned, accel_limit_mps2, gyro_limit_radps, int(min_saturation_run)))
+    return QualityReport(**fields_), cleaned
+
+
+def check_samples(imu: ImuSamples, *, gap_factor: float = GAP_FACTOR, accel_limit_mps2: float | None = None,
+                  gyro_limit_radps: float | None = None,
+                  min_saturation_run: int = MIN_SATURATION_RUN) -> QualityReport:
+    """Count every sample problem of ``imu`` (see the module docstring); ``imu`` is not changed.
+
+    ``accel_limit_mps2`` / ``gyro_limit_radps``: the sensor's range (|value| at which it clips), or
+    None to detect clipping as runs pinned at the record's extreme value.  Gaps, rate changes and
+    saturation are evaluated on the usable samples (what :func:`clean_samples` keeps).
+    """
+    return _check(imu, gap_factor, accel_limit_mps2, gyro_limit_radps, min_saturation_run)[0]
+
+
+def clean_samples(imu: ImuSamples, *, gap_factor: float = GAP_FACTOR, accel_limit_mps2: float | None = None,
+                  gyro_limit_radps: float | None = None,
+                  min_saturation_run: int = MIN_SATURATION_RUN) -> tuple[ImuSamples, QualityReport]:
+    """``(usable samples, report)``: non-finite samples and samples whose stamp is not later than
+    every earlier stamp removed (order otherwise kept), so the stamps strictly increase.  The same
+    object is returned when nothing needs removing.  Saturated samples are kept (they are the best
+    value there is); the report says which results they affect."""
+    report, cleaned = _check(imu, gap_factor, accel_limit_mps2, gyro_limit_radps, min_saturation_run)
+    return cleaned, report
+
+
+# -- explanation ----------------------------------------------------------------------------------
+def _phase_of(t_ns: int, segments) -> str | None:
+    """Launch phase name of a stamp ("hang", "free_fall", "impact", "penetration", "rest") or None."""
+    if segments is None:
+        return None
+    t = segments.t_ns
+    names = {"hang": "the hang", "free_fall": "the fall", "impact": "the impact", "penetration": "the penetration",
+             "rest": "the rest on the seabed"}
+    if t_ns < t[segments.release]:
+        return "before the release"
+    for key, (a, b) in segments.phases().items():
+        if key == "hang":
+            continue
+        end = t[b] if b < t.size else np.iinfo(np.int64).max  # ranges are [a, b): b is exclusive
+        if t[a] <= t_ns < end:
+            return names[key]
+    return "after the rest window"
+
+
+_SAT_EFFECT = {
+    ("accelerometer", "the impact"): "the deceleration is clipped, so the velocity and the strapdown position "
+                                     "after the impact are unreliable; terminal velocity (reached before the "
+                                     "impact) and the rest angles are not affected",
+    ("accelerometer", "the penetration"): "the deceleration is clipped, so the velocity and the strapdown "
+                                          "position after the impact are unreliable",
+    ("accelerometer", "the fall"): "terminal velocity may be wrong (the specific force along the fall is clipped)",
+    ("gyro", "the fall"): "the spin is clipped, so the heading and azimuth are underestimated",
+    ("gyro", "the impact"): "the rotation during the impact is clipped, so the heading, azimuth and strapdown "
+                            "attitude may be wrong",
+    ("gyro", "the penetration"): "the rotation during the penetration is clipped, so the heading, azimuth and "
+                                 "strapdown attitude may be wrong",
+}
+
+
+def _saturation_sentences(report: QualityReport, segments) -> list[str]:
+    groups: dict[tuple, list[SaturationRun]] = {}
+    for r in report.saturation:
+        phase = _phase_of(r.t_start_ns, segments)
+        groups.setdefault((r.sensor, r.axis, phase), []).append(r)
+    out = []
+    for (sensor, axis, phase), runs in groups.items():
+        n = sum(r.n for r in runs)
+        unit = "m/s^2" if sensor == "accelerometer" else "rad/s"
+        limit = max(abs(r.value) for r in runs)
+        t0 = runs[0].t_start_ns / NS_PER_S
+        if phase == "the impact":
+            head = f"impact saturated the {_AXES[axis]} {sensor} for {n} samples (at {limit:.4g} {unit}, from t={t0:.3f} s)"
+        elif phase is not None:
+            head = (f"the {_AXES[axis]} {sensor} saturated for {n} samples during {phase} "
+                    f"(at {limit:.4g} {unit}, from t={t0:.3f} s)")
+        else:
+            head = f"the {_AXES[axis]} {sensor} saturated for {n} samples (at {limit:.4g} {unit}, from t={t0:.3f} s)"
+        effect = _SAT_EFFECT.get((sensor, phase))
+        if effect is None:
+            effect = ("the in-run biases from that window may be wrong" if phase in ("the hang", "the rest on the seabed",
+                                                                               "before the release")
+                      else "results that use these samples may be wrong")
+        out.append(f"{head}: {effect}")
+    return out
+
+
+def _gap_sentences(report: QualityReport, segments) -> list[str]:
+    if not report.gaps:
+        return []
+    by_phase: dict[str | None, list[Gap]] = {}
+    for g in report.gaps:
+        by_phase.setdefault(_phase_of(g.t_start_ns, segments), []).append(g)
+    out = []
+    for phase, gaps in by_phase.items():
+        big = max(gaps, key=lambda g: g.duration_ns)
+        where = f" during {phase}" if phase and not phase.startswith(("before", "after")) else (
+            f" {phase}" if phase else "")
+        text = (f"{len(gaps)} gap(s) in the sample stream{where}, {sum(g.missing_s for g in gaps):.3f} s missing "
+                f"(largest {big.duration_ns / NS_PER_S:.3f} s at t={big.t_start_ns / NS_PER_S:.3f} s)")
+        if phase in ("the fall", "the impact", "the penetration"):
+            text += ": the integration bridges it by interpolation, so speed, heading and position may be off"
+        out.append(text)
+    return out
+
+
+def quality_warnings(report: QualityReport, segments=None) -> list[str]:
+    """Plain sentences for every problem in ``report``; ``segments`` (core.segments.LaunchSegments
+    of the cleaned samples) lets them name the launch phase and the results affected."""
+    if report.samples == 0:
+        return ["the record holds no IMU samples"]
+    out = []
+    if report.nonfinite:
+        out.append(f"{report.nonfinite} sample(s) with NaN or Inf values were dropped")
+    stamp_parts = []
+    if report.duplicates:
+        stamp_parts.append(f"{report.duplicates} duplicate time stamp(s)")
+    if report.backwards:
+        stamp_parts.append(f"time goes backwards {report.backwards} time(s) (largest step back "
+                           f"{report.largest_step_back_s:.6f} s)")
+    if stamp_parts:
+        out.append("; ".join(stamp_parts) + f": {report.out_of_order_dropped} sample(s) not later than an "
+                   "earlier one were dropped")
+    out += _gap_sentences(report, segments)
+    for rc in report.rate_changes:
+        out.append(f"the sample rate changes from {rc.rate_before_hz:.4g} Hz to {rc.rate_after_hz:.4g} Hz at "
+                   f"t={rc.t_ns / NS_PER_S:.3f} s (every step uses its own stamps)")
+    out += _saturation_sentences(report, segments)
+    return out
