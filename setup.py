@@ -14,6 +14,7 @@ PACKAGE = "subsea_imu_ros"
 EXECUTABLES = {
     "subsea-imu": "subsea_imu_ros.cli:main",
     "replay": "subsea_imu_ros.nodes.replay:main",
+    "calibration": "subsea_imu_ros.nodes.calibration:main",
 }
 
 setup(

@@ -81,3 +81,29 @@ def test_replay_executable_refuses_a_bad_parameter_with_the_reason(colcon_instal
     proc = _start(colcon_install, ros_env, "replay", "bag:=/nonexistent/bag")
     code, out = _finish(proc, 60)
     assert code == 1 and "bag not found" in out and "Traceback" not in out
+
+
+# executable -> (parameters, a log line it prints once it runs)
+RUNNING = {
+    "calibration": ((), "no calibration_file: identity"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(RUNNING))
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_node_executable_ends_with_0_on_signal(colcon_install, ros_env, name, sig):
+    params, ready = RUNNING[name]
+    proc = _start(colcon_install, ros_env, name, *params)
+    lines = _wait_for_line(proc, ready)
+    proc.send_signal(sig)
+    code, out = _finish(proc)
+    assert code == 0, "".join(lines) + out
+    assert "Traceback" not in out
+
+
+def test_calibration_executable_refuses_a_bad_file_at_start(colcon_install, ros_env, tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("not: a calibration\n")
+    proc = _start(colcon_install, ros_env, "calibration", f"calibration_file:={bad}")
+    code, out = _finish(proc, 60)
+    assert code != 0 and "bad.yaml" in out and "Traceback" not in out

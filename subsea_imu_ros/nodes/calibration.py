@@ -1,0 +1,166 @@
+"""``calibration``: apply an IMU calibration to the live stream.
+
+Subscribes ``imu/data_raw`` (sensor_msgs/Imu) and ``imu/temperature`` (sensor_msgs/Temperature),
+applies :class:`~subsea_imu_ros.core.calibration.ImuCalibration` from ``calibration_file`` (the
+identity when empty) -- ``f_cal = M_a (f_raw - b_a(T))``, ``omega_cal = M_g (omega_raw - b_g(T))``
+with ``T`` the latest temperature reading -- and publishes ``imu/data_calibrated`` with the same
+header (stamp and frame).  Covariances come from the calibration's noise model at the stream's
+sample rate (median of the recent stamp steps); without a noise model the incoming ones are kept.
+
+``calibration_file`` may be changed at run time: the new file is loaded and validated first; a bad
+file is refused (the reason is the ``set_parameters`` answer and a log line) and the old
+calibration stays in force.  Samples with NaN/Inf are dropped, counted (``dropped_nonfinite``) and
+reported at most every ``log_throttle`` seconds.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections import deque
+
+import numpy as np
+from rclpy.node import Node
+
+from .. import params as P
+from ..conversions import Imu, Temperature, imu_msg_to_samples, samples_to_imu_msgs, stamp_to_ns
+from ..core.calibration import ImuCalibration, load_calibration
+from ..core.errors import CalibrationError, DataError
+from ..core.frames import NS_PER_S
+from ..core.types import ImuSamples
+from ..qos import imu_publisher_qos, imu_subscription_qos
+from ._main import ExitRequest, run
+
+__all__ = ["CalibrationNode", "main"]
+
+
+def _load(path: str) -> ImuCalibration:
+    if not path:
+        return ImuCalibration.identity()
+    cal = load_calibration(path)
+    if not isinstance(cal, ImuCalibration):  # defensive: the loader's contract
+        raise CalibrationError(f"{path}: not an IMU calibration")
+    return cal
+
+
+class CalibrationNode(Node):
+    """Calibration node (see module docstring).  ``defaults`` replaces parameter defaults."""
+
+    def __init__(self, exit_request: ExitRequest | None = None, *, defaults=None, **node_kw):
+        super().__init__("calibration", **node_kw)
+        self.cfg = P.CalibrationConfig.from_values(P.declare(self, P.CALIBRATION, defaults))
+        self.calibration = _load(self.cfg.calibration_file)
+        self._cov_cache: dict = {}
+        self._dts: deque = deque(maxlen=64)
+        self._last_t_ns: int | None = None
+        self._temperature_c: float | None = None
+        self._temperature_t_ns: int | None = None
+        self.received = 0
+        self.published = 0
+        self.dropped_nonfinite = 0
+        self._warned_at: dict[str, float] = {}
+        self.pub = self.create_publisher(Imu, "imu/data_calibrated", imu_publisher_qos(self.cfg.qos_reliability))
+        sub_qos = imu_subscription_qos(self.cfg.imu_qos)
+        self.create_subscription(Imu, "imu/data_raw", self._on_imu, sub_qos)
+        self.create_subscription(Temperature, "imu/temperature", self._on_temperature, sub_qos)
+        self.add_on_set_parameters_callback(P.on_set(P.CALIBRATION, self._apply_params))
+        self.get_logger().info(self._describe(self.cfg.calibration_file))
+
+    @staticmethod
+    def _describe(path: str) -> str:
+        return f"calibration from {path}" if path else "no calibration_file: identity (raw data passed through)"
+
+    # -- parameters ------------------------------------------------------------------------------
+    def _apply_params(self, changes: dict) -> None:
+        if "calibration_file" in changes:
+            path = changes["calibration_file"]
+            try:
+                cal = _load(path)
+            except CalibrationError as err:
+                self.get_logger().error(f"calibration_file refused, keeping the previous one: {err}")
+                raise
+            self.calibration = cal
+            self._cov_cache.clear()
+            self.get_logger().info("reloaded: " + self._describe(path))
+        if "log_throttle" in changes:
+            self.cfg = P.CalibrationConfig(**{**self.cfg.__dict__, "log_throttle": changes["log_throttle"]})
+        if "temperature_timeout" in changes:
+            self.cfg = P.CalibrationConfig(**{**self.cfg.__dict__,
+                                              "temperature_timeout": changes["temperature_timeout"]})
+
+    # -- helpers ---------------------------------------------------------------------------------
+    def _warn_throttled(self, key: str, text: str) -> None:
+        now = self.get_clock().now().nanoseconds / NS_PER_S
+        last = self._warned_at.get(key)
+        if last is None or now - last >= self.cfg.log_throttle:
+            self._warned_at[key] = now
+            self.get_logger().warning(text)
+
+    def _noise_covariances(self, cal: ImuCalibration):
+        """(omega_cov, f_cov) (3, 3) from the noise model at the current sample period, or None."""
+        if cal.noise is None or not self._dts:
+            return None
+        period_ns = int(np.median(self._dts))
+        if period_ns <= 0:
+            return None
+        key = (id(cal), period_ns)
+        cov = self._cov_cache.get(key)
+        if cov is None:
+            # the core's own formula, evaluated on two samples one period apart
+            probe = cal.apply(ImuSamples(np.array([0, period_ns], np.int64), np.zeros((2, 3)), np.zeros((2, 3))))
+            cov = (probe.omega_cov[0].copy(), probe.f_cov[0].copy()) if probe.f_cov is not None else None
+            self._cov_cache = {key: cov}
+        return cov
+
+    # -- callbacks -------------------------------------------------------------------------------
+    def _on_temperature(self, msg: Temperature) -> None:
+        if np.isfinite(msg.temperature):
+            self._temperature_c = float(msg.temperature)
+            self._temperature_t_ns = stamp_to_ns(msg.header.stamp)
+        else:
+            self._warn_throttled("temp", "dropping a NaN/Inf temperature reading")
+
+    def _temperature_for(self, t_ns: int, cal: ImuCalibration) -> float | None:
+        if cal.temperature_a is None and cal.temperature_g is None:
+            return None
+        if self._temperature_c is None:
+            self._warn_throttled("no-temp", "calibration has a temperature model but no imu/temperature "
+                                 "reading yet: using the model at its reference temperature")
+            return None
+        if abs(t_ns - self._temperature_t_ns) > self.cfg.temperature_timeout * NS_PER_S:
+            self._warn_throttled("stale-temp", f"last temperature reading is more than "
+                                 f"{self.cfg.temperature_timeout:g} s from the IMU stamp: using it anyway")
+        return self._temperature_c
+
+    def _on_imu(self, msg: Imu) -> None:
+        self.received += 1
+        av, la = msg.angular_velocity, msg.linear_acceleration
+        if not np.all(np.isfinite((av.x, av.y, av.z, la.x, la.y, la.z))):
+            self.dropped_nonfinite += 1
+            self._warn_throttled("nonfinite", f"dropped {self.dropped_nonfinite} Imu message(s) with NaN/Inf "
+                                 f"so far (of {self.received})")
+            return
+        t_ns = stamp_to_ns(msg.header.stamp)
+        if self._last_t_ns is not None and t_ns > self._last_t_ns:
+            self._dts.append(t_ns - self._last_t_ns)
+        self._last_t_ns = t_ns
+        cal = self.calibration
+        try:
+            out = cal.apply(imu_msg_to_samples(msg), temperature_c=self._temperature_for(t_ns, cal))
+        except DataError as err:
+            self._warn_throttled("apply", f"sample not calibrated, dropped: {err}")
+            return
+        cov = self._noise_covariances(cal)
+        if cov is not None:
+            out = out.with_values(omega_cov=cov[0][None], f_cov=cov[1][None])
+        m = samples_to_imu_msgs(out)[0]
+        m.header = msg.header  # stamp and frame untouched
+        self.pub.publish(m)
+        self.published += 1
+
+
+def main(args=None) -> int:
+    return run([lambda ex: CalibrationNode(ex)], name="calibration", args=args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
