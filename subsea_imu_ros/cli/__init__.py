@@ -26,6 +26,8 @@ from ..core.errors import SubseaImuError
 
 # subcommand name -> module (relative to this package)
 COMMANDS: dict[str, str] = {
+    "calibrate": "calibrate",
+    "allan": "allan",
     "import": "import_csv",
     "info": "info",
     "simulate": "simulate",
