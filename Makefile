@@ -6,7 +6,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.requirements-installed
 PYTEST_ARGS ?=
 
-.PHONY: venv test lint demo bench clean
+.PHONY: venv test lint demo bench bags clean
 
 $(STAMP): requirements.txt
 	@test -x $(PY) || python3 -m venv $(VENV)
@@ -23,6 +23,9 @@ test: lint
 
 demo: venv
 	$(PY) -m subsea_imu_ros.demo
+
+bags: venv
+	$(PY) bags/make_bags.py
 
 bench: venv
 	$(PY) benchmarks/run_all.py

@@ -34,7 +34,7 @@ from typing import NamedTuple
 import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag1 import Writer as Writer1
-from rosbags.rosbag2 import StoragePlugin
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin
 from rosbags.rosbag2 import Writer as Writer2
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
@@ -750,8 +750,12 @@ class BagWriter:
     log-time order) see the messages in the order written, stamp faults included.
     """
 
-    def __init__(self, path, storage: str = "mcap", *, version: int = 9):
+    def __init__(self, path, storage: str = "mcap", *, version: int = 9, compress: bool = False):
+        """``compress=True`` (mcap only): zstd chunk compression inside the .mcap file (MCAP's own
+        compression; every MCAP reader, rosbags and ``ros2 bag`` included, reads it transparently)."""
         self.path = Path(path)
+        if compress and storage != "mcap":
+            raise BagError(f"compression is only offered for mcap bags, not {storage!r}")
         if storage not in STORAGES:
             raise BagError(f"unknown bag storage {storage!r} (choose one of {', '.join(STORAGES)})")
         if self.path.exists():
@@ -769,6 +773,8 @@ class BagWriter:
             else:
                 plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
                 self._writer = Writer2(self.path, version=version, storage_plugin=plugin)
+                if compress:
+                    self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
             self._writer.open()
         except Exception as err:
             raise BagError(f"cannot create bag {self.path}: {_why(err)}") from err

@@ -41,10 +41,11 @@ def odometry_indices(session: SimSession, odometry_rate_hz: float | None) -> np.
 
 
 def write_session(session: SimSession, path, storage: str = "mcap", progress=None,
-                  odometry_rate_hz: float | None = None) -> Path:
+                  odometry_rate_hz: float | None = None, compress: bool = False) -> Path:
     """Write ``session`` to a new bag directory ``path`` (mcap or sqlite3) plus its sidecars.
 
     ``odometry_rate_hz``: ground truth on every IMU stamp (None, default), decimated, or 0 = none.
+    ``compress``: zstd chunk compression of the mcap file (bagio reads it transparently).
     ``progress``: optional object with ``update(n)`` (e.g. ``cli.progress.Progress``), advanced by
     the number of messages written (:func:`message_count`).  Returns the bag path.
     """
@@ -53,7 +54,7 @@ def write_session(session: SimSession, path, storage: str = "mcap", progress=Non
     path = Path(path)
     imu, ts = session.imu, session.truth_samples
     n = len(imu)
-    with BagWriter(path, storage) as w:
+    with BagWriter(path, storage, compress=compress) as w:
         for i in range(0, n, _BLOCK):
             w.write_imu(imu[i:i + _BLOCK], "/imu/data_raw")
             if progress is not None:

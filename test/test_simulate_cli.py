@@ -88,3 +88,21 @@ def test_existing_output_is_refused(tmp_path, capsys):
     (tmp_path / "x").mkdir()
     assert main(["simulate", "static", "--duration", "1", "-o", str(tmp_path / "x")]) == 2
     assert "exists already" in capsys.readouterr().err
+
+
+def test_compressed_mcap_round_trips_and_is_mcap_only(tmp_path):
+    from subsea_imu_ros.core.errors import BagError
+    from subsea_imu_ros.core.sensor_model import preset
+    from subsea_imu_ros.core.simulate import DropParams, simulate_session
+    from subsea_imu_ros.simbag import write_session
+
+    s = simulate_session("drop", preset("mems"), seed=3, drop=DropParams(hang_s=1, rest_s=1))
+    plain = write_session(s, tmp_path / "plain")
+    packed = write_session(s, tmp_path / "packed", compress=True)
+    size = lambda p: sum(f.stat().st_size for f in p.iterdir() if f.suffix == ".mcap")  # noqa: E731
+    assert size(packed) < size(plain) / 3
+    a, b = bagio.read_imu(plain), bagio.read_imu(packed)
+    assert np.array_equal(a.f_b, b.f_b) and np.array_equal(a.t_ns, b.t_ns)
+    assert np.array_equal(bagio.read_odometry(packed).q_nb, bagio.read_odometry(plain).q_nb)
+    with pytest.raises(BagError, match="only offered for mcap"):
+        write_session(s, tmp_path / "sq", storage="sqlite3", compress=True)

@@ -1,0 +1,46 @@
+rosbag2_bagfile_information:
+  compression_format: ''
+  compression_mode: ''
+  custom_data: null
+  duration:
+    nanoseconds: 135500000949
+  files:
+  - duration:
+      nanoseconds: 135500000949
+    message_count: 28451
+    path: tilt_mems.mcap
+    starting_time:
+      nanoseconds_since_epoch: 1764999999999993972
+  message_count: 28451
+  relative_file_paths:
+  - tilt_mems.mcap
+  ros_distro: rosbags
+  starting_time:
+    nanoseconds_since_epoch: 1764999999999993972
+  storage_identifier: mcap
+  topics_with_message_count:
+  - message_count: 13548
+    topic_metadata:
+      name: /imu/data_raw
+      offered_qos_profiles: []
+      serialization_format: cdr
+      type: sensor_msgs/msg/Imu
+      type_description_hash: 
+        RIHS01_7d9a00ff131080897a5ec7e26e315954b8eae3353c3f995c55faf71574000b5b
+  - message_count: 1355
+    topic_metadata:
+      name: /imu/temperature
+      offered_qos_profiles: []
+      serialization_format: cdr
+      type: sensor_msgs/msg/Temperature
+      type_description_hash: 
+        RIHS01_72514a14126ab9f8a9abec974c78e5610a367b59db5da355ff1fb982d5bad4b8
+  - message_count: 13548
+    topic_metadata:
+      name: /ground_truth/odometry
+      offered_qos_profiles: []
+      serialization_format: cdr
+      type: nav_msgs/msg/Odometry
+      type_description_hash: 
+        RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0
+  version: 9
