@@ -31,6 +31,7 @@ COMMANDS: dict[str, str] = {
     "import": "import_csv",
     "info": "info",
     "simulate": "simulate",
+    "summary": "summary",
 }
 
 

@@ -1,0 +1,289 @@
+"""The launch summary: CONVENTIONS.md JSON assembled from segmentation, in-run biases and both
+algorithms.
+
+Pipeline of :func:`compute_launch_summary` (every step is a core function of its own):
+
+1. input checks (finite samples, increasing stamps) and, if given, the bench calibration
+   ``calibration.apply(imu, temperature)``;
+2. :func:`~.segments.segment_launch` (hang, release, impact, rest);
+3. :func:`~.inrun_bias.estimate_inrun_biases` from the hang and rest windows;
+4. Algorithm I (:func:`~.geometric.algorithm_one`) without the in-run correction -> ``uncorrected``
+   and with it -> the top-level headline fields;
+5. Algorithm II (:mod:`.strapdown`) on the corrected samples -> ``strapdown``: levelling in the hang
+   (the up direction fitted with the accelerometer bias, at the first hang sample), the attitude
+   carried through the hang by the gyros, the heading fixed to ``initial_azimuth_deg`` at the
+   release, velocity and position started at rest (0) at the end of the hang window; results read at
+   the rest start.  ``final_position_m`` is in the published frame (``nav_frame``), relative to the
+   hang (the IMU does not move before the release).
+6. warnings from every check in :data:`WARNING_CHECKS` (add a function there to add a warning).
+
+"uncorrected" means without the *in-run* bias correction; a bench calibration, when given, is
+applied to both.  The result is plain JSON: floats, ints, strings, lists, None -- never NaN.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import angles
+from . import quaternion as Q
+from .errors import ConfigError, DataError
+from .frames import C_ENU_NED, NS_PER_S, STANDARD_GRAVITY_MPS2
+from .geometric import MIN_INCLINATION_FOR_AZIMUTH_DEG, GeometricResult, algorithm_one
+from .inrun_bias import InRunBiases, estimate_inrun_biases
+from .segments import LaunchSegments, segment_launch
+from .types import ImuSamples, TemperatureSamples
+
+__all__ = [
+    "SUMMARY_SCHEMA",
+    "compute_launch_summary",
+    "StrapdownResult",
+    "algorithm_two",
+    "SummaryContext",
+    "WARNING_CHECKS",
+    "GAP_FACTOR",
+    "SATURATION_MIN_RUN",
+]
+
+SUMMARY_SCHEMA = "subsea_imu_ros/launch_summary/1"
+GAP_FACTOR = 1.5  # a step longer than this many median sample periods is a gap
+SATURATION_MIN_RUN = 3  # samples in a row pinned at a channel's extreme value
+_SAT_MIN_GYRO_RADPS = 1.0  # extremes below these are not treated as a sensor limit
+_SAT_MIN_ACCEL_MPS2 = 2.0 * STANDARD_GRAVITY_MPS2
+
+
+@dataclass(frozen=True)
+class StrapdownResult:
+    """Algorithm II results read from the integrated trajectory (angles deg, SI otherwise)."""
+
+    final_inclination_deg: float
+    final_azimuth_deg: float | None
+    final_heading_deg: float
+    terminal_velocity_mps: float
+    final_position_m: list[float]
+    speed_at_rest_mps: float
+    trajectory: object  # core.strapdown.Trajectory (ENU), from the end of the hang window
+
+    def to_dict(self) -> dict:
+        return {
+            "final_inclination_deg": self.final_inclination_deg,
+            "final_azimuth_deg": self.final_azimuth_deg,
+            "final_heading_deg": self.final_heading_deg,
+            "terminal_velocity_mps": self.terminal_velocity_mps,
+            "final_position_m": list(self.final_position_m),
+            "speed_at_rest_mps": self.speed_at_rest_mps,
+        }
+
+
+def _rot_about_up(angle_rad: float) -> np.ndarray:
+    return Q.from_rotvec(np.array([0.0, 0.0, angle_rad]))
+
+
+def algorithm_two(
+    imu: ImuSamples,
+    segments: LaunchSegments,
+    biases: InRunBiases,
+    *,
+    initial_azimuth_deg: float = 0.0,
+    gravity_mps2: float = STANDARD_GRAVITY_MPS2,
+    nav_frame: str = "enu",
+) -> StrapdownResult:
+    """Quaternion strapdown (core.strapdown) on the bias-corrected samples (see module docstring)."""
+    from .strapdown import align, integrate
+
+    cor = biases.apply(imu)
+    h0, h1 = segments.hang
+    rel, r0 = segments.release, segments.rest[0]
+    # levelling: the up direction fitted together with the accelerometer bias (at the first sample
+    # of the trimmed hang window) when the two-window fit ran, else the mean corrected hang force
+    if biases.hang_window is not None and np.all(np.isfinite(biases.up_0)):
+        hs = int(biases.hang_window[0])
+        q0 = align(biases.up_0 * gravity_mps2, initial_azimuth_deg)
+    else:
+        hs = h0
+        q0 = align(cor.f_b[h0:h1].mean(axis=0), initial_azimuth_deg)
+    # attitude through the hang (sway), then heading fixed to the operator's value at the release
+    hang_traj = integrate(cor[hs:rel + 1], q0, gravity_mps2=gravity_mps2, max_dt_ratio=None)
+    q_rel = np.asarray(hang_traj.q_nb)[-1]
+    dpsi = math.radians(float(angles.angle_diff_deg(initial_azimuth_deg, angles.heading_deg(q_rel))))
+    rz = _rot_about_up(-dpsi)  # azimuth is clockwise from north: a rotation about up by -dpsi
+    k_start = h1 - 1
+    k_idx = int(np.searchsorted(hang_traj.t_ns, cor.t_ns[k_start]))
+    q_start = Q.multiply(rz, np.asarray(hang_traj.q_nb)[k_idx])
+    traj = integrate(cor[k_start:], q_start, gravity_mps2=gravity_mps2, v0_n=np.zeros(3), p0_n=np.zeros(3),
+                     max_dt_ratio=None)  # gaps: integrated across, and warned about
+    t = traj.t_ns
+    i_rel = int(np.searchsorted(t, cor.t_ns[rel]))
+    i_rest = min(int(np.searchsorted(t, cor.t_ns[r0])), len(t) - 1)
+    speed = np.linalg.norm(traj.v_n, axis=1)
+    q_end = np.asarray(traj.q_nb)[i_rest]
+    incl = float(angles.inclination_deg(q_end))
+    az = float(angles.tilt_azimuth_deg(q_end)) if incl >= MIN_INCLINATION_FOR_AZIMUTH_DEG else None
+    p_end = np.asarray(traj.p_n)[i_rest]
+    if nav_frame == "ned":
+        p_end = C_ENU_NED @ p_end
+    return StrapdownResult(
+        final_inclination_deg=incl,
+        final_azimuth_deg=az,
+        final_heading_deg=float(angles.heading_deg(q_end)),
+        terminal_velocity_mps=float(speed[i_rel:i_rest + 1].max()),
+        final_position_m=[float(x) for x in p_end],
+        speed_at_rest_mps=float(speed[i_rest]),
+        trajectory=traj,
+    )
+
+
+# -- warnings -------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SummaryContext:
+    """What a warning check may look at."""
+
+    raw: ImuSamples
+    imu: ImuSamples  # after the bench calibration (== raw without one)
+    segments: LaunchSegments
+    biases: InRunBiases
+    corrected: GeometricResult
+    uncorrected: GeometricResult
+    strapdown: StrapdownResult
+
+
+def _warn_gaps(ctx: SummaryContext) -> Iterable[str]:
+    dt = np.diff(ctx.raw.t_ns)
+    med = float(np.median(dt))
+    gaps = np.flatnonzero(dt > GAP_FACTOR * med)
+    if gaps.size:
+        k = int(gaps[np.argmax(dt[gaps])])
+        yield (f"{gaps.size} gap(s) in the sample stream (largest {dt[k] / NS_PER_S:.3f} s at "
+               f"t={ctx.raw.t_ns[k] / NS_PER_S:.3f} s; median period {med / NS_PER_S:.4f} s)")
+
+
+def _warn_saturation(ctx: SummaryContext) -> Iterable[str]:
+    for name, data, floor, unit in (("gyro", ctx.raw.omega_b, _SAT_MIN_GYRO_RADPS, "rad/s"),
+                                    ("accelerometer", ctx.raw.f_b, _SAT_MIN_ACCEL_MPS2, "m/s^2")):
+        for ax in range(3):
+            x = data[:, ax]
+            for ext in (x.max(), x.min()):
+                if abs(ext) < floor:
+                    continue
+                pinned = np.concatenate([[0], (x == ext).astype(np.int8), [0]])
+                d = np.diff(pinned)
+                runs = np.flatnonzero(d == -1) - np.flatnonzero(d == 1)
+                if runs.size and runs.max() >= SATURATION_MIN_RUN:
+                    yield (f"possible {name} saturation on axis {'xyz'[ax]}: {int(runs.sum())} samples "
+                           f"pinned at {ext:.4g} {unit}")
+
+
+def _warn_results(ctx: SummaryContext) -> Iterable[str]:
+    yield from ctx.corrected.warnings
+    yield from ctx.biases.warnings
+
+
+WARNING_CHECKS: list[Callable[[SummaryContext], Iterable[str]]] = [_warn_gaps, _warn_saturation, _warn_results]
+
+
+# -- assembly -------------------------------------------------------------------------------------
+def _json_safe(x):
+    if isinstance(x, dict):
+        return {str(k): _json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_json_safe(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return [_json_safe(v) for v in x.tolist()]
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        v = float(x)
+        return v if math.isfinite(v) else None
+    return x
+
+
+def _check_input(imu: ImuSamples) -> None:
+    if not isinstance(imu, ImuSamples):
+        raise DataError("expected ImuSamples")
+    if len(imu) < 10:
+        raise DataError(f"too few IMU samples for a launch summary: {len(imu)}")
+    bad = ~(np.isfinite(imu.omega_b).all(axis=1) & np.isfinite(imu.f_b).all(axis=1))
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise DataError(f"{int(bad.sum())} IMU sample(s) contain NaN or Inf (first at t={imu.t_ns[k] / NS_PER_S:.6f} s)")
+    dt = np.diff(imu.t_ns)
+    if np.any(dt <= 0):
+        k = int(np.flatnonzero(dt <= 0)[0])
+        what = "repeats" if dt[k] == 0 else "goes backwards"
+        raise DataError(f"IMU time {what} at t={imu.t_ns[k + 1] / NS_PER_S:.6f} s (sample {k + 1})")
+
+
+def compute_launch_summary(
+    imu: ImuSamples,
+    *,
+    initial_azimuth_deg: float = 0.0,
+    calibration=None,
+    temperature: TemperatureSamples | None = None,
+    gravity_mps2: float = STANDARD_GRAVITY_MPS2,
+    nav_frame: str = "enu",
+) -> dict:
+    """The launch summary of one recording, exactly the CONVENTIONS.md JSON (see module docstring).
+
+    ``imu``: raw samples of the whole launch (body frame of CONVENTIONS.md); ``calibration``: an
+    ``ImuCalibration`` (``core.calibration``) or None; ``temperature``: samples for its temperature
+    model; ``nav_frame``: "enu" (default) or "ned" for ``final_position_m``.
+    Raises DataError / SegmentationError / ConfigError with a one-line reason.
+    """
+    if nav_frame not in ("enu", "ned"):
+        raise ConfigError(f"nav_frame must be 'enu' or 'ned', got {nav_frame!r}")
+    try:
+        initial_azimuth_deg = float(initial_azimuth_deg)
+        gravity_mps2 = float(gravity_mps2)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"initial_azimuth_deg and gravity_mps2 must be numbers: {err}") from err
+    if not math.isfinite(initial_azimuth_deg):
+        raise ConfigError("initial_azimuth_deg must be finite")
+    if not (math.isfinite(gravity_mps2) and 9.0 < gravity_mps2 < 10.5):
+        raise ConfigError(f"gravity_mps2 must be a plausible gravity (9..10.5 m/s^2), got {gravity_mps2}")
+    _check_input(imu)
+    raw = imu
+    if calibration is not None:
+        imu = calibration.apply(imu, temperature_c=temperature)
+        _check_input(imu)
+    seg = segment_launch(imu, gravity_mps2=gravity_mps2)
+    biases = estimate_inrun_biases(imu, rest_window=seg.rest, hang_window=seg.hang, gravity_mps2=gravity_mps2)
+    unc = algorithm_one(imu, seg, initial_azimuth_deg=initial_azimuth_deg, gravity_mps2=gravity_mps2)
+    cor = algorithm_one(imu, seg, initial_azimuth_deg=initial_azimuth_deg, biases=biases,
+                        gravity_mps2=gravity_mps2)
+    sd = algorithm_two(imu, seg, biases, initial_azimuth_deg=initial_azimuth_deg,
+                       gravity_mps2=gravity_mps2, nav_frame=nav_frame)
+    ctx = SummaryContext(raw=raw, imu=imu, segments=seg, biases=biases, corrected=cor, uncorrected=unc,
+                         strapdown=sd)
+    warnings: list[str] = []
+    for check in WARNING_CHECKS:
+        for w in check(ctx):
+            if w not in warnings:
+                warnings.append(w)
+    out = {
+        "schema": SUMMARY_SCHEMA,
+        "final_inclination_deg": cor.final_inclination_deg,
+        "final_azimuth_deg": cor.final_azimuth_deg,
+        "final_heading_deg": cor.final_heading_deg,
+        "terminal_velocity_mps": cor.terminal_velocity_mps,
+        "velocity_at_rest_mps": cor.velocity_at_rest_mps,
+        "uncorrected": unc.to_dict(),
+        "strapdown": sd.to_dict(),
+        "release_time": seg.release_time,
+        "impact_time": seg.impact_time,
+        "rest_start_time": seg.rest_start_time,
+        "samples": len(raw),
+        "warnings": warnings,
+        "initial_azimuth_deg": initial_azimuth_deg,
+        "nav_frame": nav_frame,
+        "gravity_mps2": gravity_mps2,
+        "calibrated": calibration is not None,
+        "in_run_biases": biases.to_dict(),
+        "phases": seg.to_dict(),
+    }
+    return _json_safe(out)
