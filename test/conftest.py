@@ -21,9 +21,16 @@ REPO = Path(__file__).resolve().parents[1]
 REAL_DATA = REPO.parent / "shared" / "data" / "real"
 
 # -- ROS isolation: before any rclpy import ------------------------------------------------------
+# Domain ids 1..101: above 101 the DDS ports of a domain reach into Linux's ephemeral port range.
+# xdist workers of one session share a random base (seeded by the controller's pid, their parent)
+# and take consecutive ids from it, so they never collide with each other; a plain run uses its pid.
+ROS_DOMAIN_RANGE = (1, 101)
 _worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
-_rng = random.Random(os.getpid())
-os.environ["ROS_DOMAIN_ID"] = str(_rng.randint(1, 200))
+_index = int(_worker[2:]) if _worker[2:].isdigit() else 0
+_seed = os.getppid() if "PYTEST_XDIST_WORKER" in os.environ else os.getpid()
+_span = ROS_DOMAIN_RANGE[1] - ROS_DOMAIN_RANGE[0] + 1
+_base = random.Random(_seed).randrange(_span)
+os.environ["ROS_DOMAIN_ID"] = str(ROS_DOMAIN_RANGE[0] + (_base + _index) % _span)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
 os.environ.pop("ROS_STATIC_PEERS", None)

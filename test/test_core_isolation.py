@@ -14,7 +14,8 @@ def test_importing_core_loads_no_ros_or_bag_module():
         " or n.split('.')[0].endswith('_msgs'))\n"
         "print(','.join(bad))\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=True)
+    out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=True,
+                         timeout=120)
     assert out.stdout.strip() == "", f"core pulled in ROS modules: {out.stdout.strip()}"
 
 

@@ -1,0 +1,77 @@
+"""Test-suite hygiene: every ROS test runs isolated (its own domain, localhost discovery), every
+wait is bounded, nothing sleeps to synchronise, and a per-test timeout is active."""
+
+from __future__ import annotations
+
+import ast
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from conftest import REPO, ROS_DOMAIN_RANGE
+
+TEST_DIR = REPO / "test"
+ALLOW = "# hygiene: ok"  # a line may opt out with this marker and a reason
+
+
+def _calls(path: Path):
+    lines = path.read_text().splitlines()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Call) and ALLOW not in lines[node.lineno - 1]:
+            f = node.func
+            name = f.attr if isinstance(f, ast.Attribute) else getattr(f, "id", "")
+            owner = getattr(f.value, "id", "") if isinstance(f, ast.Attribute) else ""
+            yield node, name, owner
+
+
+def _test_files():
+    return sorted(TEST_DIR.glob("*.py"))
+
+
+def test_session_uses_a_random_safe_domain_and_localhost_discovery():
+    domain = int(os.environ["ROS_DOMAIN_ID"])
+    assert ROS_DOMAIN_RANGE[0] <= domain <= ROS_DOMAIN_RANGE[1] <= 101
+    assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    assert "ROS_STATIC_PEERS" not in os.environ
+
+
+def test_subprocesses_inherit_the_session_isolation():
+    code = "import os; print(os.environ['ROS_DOMAIN_ID'], os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'])"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True)
+    assert out.stdout.split() == [os.environ["ROS_DOMAIN_ID"], "LOCALHOST"]
+
+
+def test_xdist_workers_of_one_session_get_distinct_domains():
+    code = ("import os, sys; sys.path.insert(0, 'test'); os.environ['PYTEST_XDIST_WORKER'] = sys.argv[1]; "
+            "import conftest; print(os.environ['ROS_DOMAIN_ID'])")
+    ids = set()
+    for worker in ("gw0", "gw1", "gw2"):
+        out = subprocess.run([sys.executable, "-c", code, worker], cwd=REPO, capture_output=True, text=True,
+                             timeout=60, check=True)
+        ids.add(int(out.stdout))
+    assert len(ids) == 3  # same parent (this process), consecutive ids
+
+
+def test_per_test_timeout_is_active(request):
+    assert request.config.pluginmanager.hasplugin("timeout")
+    assert float(request.config.getini("timeout")) > 0
+
+
+@pytest.mark.parametrize("path", _test_files(), ids=lambda p: p.name)
+def test_no_test_sleeps_or_waits_without_a_bound(path):
+    problems = []
+    for node, name, owner in _calls(path):
+        kws = {k.arg for k in node.keywords}
+        if name == "sleep":
+            problems.append(f"line {node.lineno}: sleep (poll a condition with a deadline instead)")
+        if name == "spin_until_future_complete":
+            problems.append(f"line {node.lineno}: spin_until_future_complete (slows down per call in Jazzy)")
+        if name == "spin" and owner in ("rclpy", "executor", "ex"):
+            problems.append(f"line {node.lineno}: unbounded spin()")
+        if owner == "subprocess" and name in ("run", "check_output", "check_call", "call") and "timeout" not in kws:
+            problems.append(f"line {node.lineno}: subprocess.{name} without timeout=")
+        if name in ("communicate", "wait") and not node.args and "timeout" not in kws and owner != "asyncio":
+            problems.append(f"line {node.lineno}: {name}() without a timeout")
+    assert not problems, f"{path.name}: " + "; ".join(problems)
