@@ -36,6 +36,21 @@ os.environ.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
 os.environ.pop("ROS_STATIC_PEERS", None)
 
 
+# -- hypothesis profiles (issue 8 item 5): few derandomised examples by default, HYPOTHESIS_PROFILE=nightly
+# for the long run (benchmarks/fuzz_nightly.py) -------------------------------------------------
+try:
+    from hypothesis import HealthCheck
+    from hypothesis import settings as _hyp_settings
+
+    _hyp_settings.register_profile("ci", max_examples=25, deadline=None, derandomize=True, database=None,
+                                   suppress_health_check=[HealthCheck.too_slow])
+    _hyp_settings.register_profile("nightly", max_examples=10_000, deadline=None, database=None,
+                                   suppress_health_check=[HealthCheck.too_slow])
+    _hyp_settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+except ImportError:  # hypothesis is a test requirement; without it only the fuzz tests fail
+    pass
+
+
 def pytest_report_header(config):
     return f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} (worker {_worker}), discovery LOCALHOST"
 

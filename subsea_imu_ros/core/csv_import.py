@@ -393,6 +393,15 @@ def _numeric(table: Table, idx: int, role: str) -> np.ndarray:
 _DEC = re.compile(r"^([+-]?)(\d*)(?:\.(\d*))?$")
 
 
+# |time| limit in ns: 2**62 ns is ~146 years, so a stamp plus a start offset, both below it, fit int64
+_MAX_ABS_NS = 2**62
+
+
+def _out_of_range(table: Table, k: int, idx: int, cell: str) -> DataError:
+    return DataError(f"{table.path} line {table.lines[k]}, time column {table.name(idx)!r}: {cell!r} is out of "
+                     "range (more than 146 years in ns)")
+
+
 def _to_ns(cells: list[str], places: int, table: Table, idx: int) -> np.ndarray:
     """Decimal strings in a unit of 10**-places s... parsed exactly to integer ns."""
     out = np.empty(len(cells), dtype=np.int64)
@@ -407,6 +416,8 @@ def _to_ns(cells: list[str], places: int, table: Table, idx: int) -> np.ndarray:
                 whole += int(digits)
                 if len(frac) > places and frac[places] >= "5":
                     whole += 1
+            if whole >= _MAX_ABS_NS:
+                raise _out_of_range(table, k, idx, c)
             out[k] = -whole if m.group(1) == "-" else whole
         else:
             try:
@@ -416,6 +427,8 @@ def _to_ns(cells: list[str], places: int, table: Table, idx: int) -> np.ndarray:
                 raise DataError(f"{table.path} line {table.lines[k]}, time column {table.name(idx)!r}: {what}") from None
             if not math.isfinite(v):
                 raise DataError(f"{table.path} line {table.lines[k]}, time column {table.name(idx)!r}: {c!r} (not finite)")
+            if not abs(v * scale) < _MAX_ABS_NS:
+                raise _out_of_range(table, k, idx, c)
             out[k] = round(v * scale)
     return out
 
@@ -558,8 +571,12 @@ def import_csv(path: str | Path, layout: CsvLayout | None = None) -> CsvImport:
     units["axes"] = layout.axes
 
     # time
+    if not abs(layout.start_time_s * NS_PER_S) < _MAX_ABS_NS:
+        raise ConfigError(f"start time {layout.start_time_s!r} s is out of range (more than 146 years)")
     start_ns = round(layout.start_time_s * NS_PER_S)
     if cols["time"] is None:
+        if not n * (NS_PER_S / layout.rate_hz) < _MAX_ABS_NS:
+            raise ConfigError(f"{n} samples at {layout.rate_hz:g} Hz span more than 146 years: check --rate")
         t_ns = start_ns + np.round(np.arange(n) * (NS_PER_S / layout.rate_hz)).astype(np.int64)
         units["time"] = f"fixed rate {layout.rate_hz:g} Hz"
         names["time"] = "(none)"

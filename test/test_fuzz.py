@@ -1,0 +1,289 @@
+"""Issue 8 item 5: property-based tests (hypothesis).
+
+Profiles (registered in conftest.py): ``ci`` (default, few examples, derandomised, fast) and
+``nightly`` (``HYPOTHESIS_PROFILE=nightly``: 10,000 examples per property).
+``benchmarks/fuzz_nightly.py`` runs the nightly profile and writes
+``benchmarks/results/fuzz_nightly.txt``.
+
+Properties:
+
+* CSV importer: any text file gives an import result with strictly increasing stamps and finite
+  samples, or a SubseaImuError -- never another exception; write_csv -> import_csv is bit-exact.
+* calibration file: any YAML text, and any single mutation of a valid document (field removed,
+  added, retyped), loads or raises CalibrationError naming the field; save -> load is exact.
+* quaternions: random rotations round-trip through rotation vectors, matrices and the angle
+  triple (inclination, tilt azimuth, heading); rotate / conjugate are inverse.
+* Algorithm II (core.strapdown): the trajectory does not depend on how the input is split into
+  blocks.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, example, given, settings
+from hypothesis import strategies as st
+
+from subsea_imu_ros.core import angles
+from subsea_imu_ros.core import quaternion as Q
+from subsea_imu_ros.core.errors import SubseaImuError
+from subsea_imu_ros.core.types import ImuSamples
+
+EXAMPLES = settings.default.max_examples
+SLOW_EXAMPLES = max(4, EXAMPLES // 50)
+G = 9.80665
+_quiet = settings(suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much,
+                                         HealthCheck.data_too_large])
+
+
+# -- strategies -------------------------------------------------------------------------------------
+def unit_quaternions():
+    return st.lists(st.floats(-1, 1, allow_nan=False), min_size=4, max_size=4).filter(
+        lambda v: np.linalg.norm(v) > 1e-3).map(lambda v: Q.normalize(np.array(v)))
+
+
+CELLS = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True).map(repr),
+    st.floats(-20, 20).map(lambda x: f"{x:.6g}"),
+    st.integers(-10**6, 10**6).map(str),
+    st.sampled_from(["", " ", "nan", "NaN", "inf", "-inf", "1e400", "0x10", "1,5", "--1", "1.2.3", "n/a", "\"3\""]),
+    st.text(alphabet=st.characters(blacklist_categories=("Cs",)), max_size=6),
+)
+HEADERS = st.sampled_from([
+    "time_s,gyro_x_dps,gyro_y_dps,gyro_z_dps,acc_x_g,acc_y_g,acc_z_g",
+    "t,gx,gy,gz,ax,ay,az",
+    "timestamp_ns,omega_x_rad_s,omega_y_rad_s,omega_z_rad_s,f_x_mps2,f_y_mps2,f_z_mps2",
+    "Time (s),Gyroscope X (deg/s),Gyroscope Y (deg/s),Gyroscope Z (deg/s),Accelerometer X (g),"
+    "Accelerometer Y (g),Accelerometer Z (g)",
+    "gyro_x_dps;gyro_y_dps;gyro_z_dps;acc_x_g;acc_y_g;acc_z_g",
+    "",
+])
+
+
+@st.composite
+def csv_texts(draw):
+    header = draw(HEADERS)
+    if draw(st.booleans()):
+        header = draw(st.text(max_size=60))
+    delim = draw(st.sampled_from([",", ";", "\t", " "]))
+    if "," in header and delim != ",":
+        header = header.replace(",", delim)
+    n_rows = draw(st.integers(0, 40))
+    plausible = draw(st.booleans())
+    rows = []
+    for i in range(n_rows):
+        if plausible:
+            vals = [f"{i * 0.01:.2f}", *(f"{v:.5g}" for v in draw(st.lists(st.floats(-2, 2), min_size=6, max_size=6)))]
+            if draw(st.integers(0, 9)) == 0:
+                vals[draw(st.integers(0, 6))] = draw(CELLS)
+        else:
+            vals = draw(st.lists(CELLS, min_size=0, max_size=9))
+        rows.append(delim.join(v.replace("\n", " ").replace("\r", " ") for v in vals))
+    return "\n".join([header, *rows]) + draw(st.sampled_from(["\n", "", "\n\n", "\r\n"]))
+
+
+# -- CSV importer -----------------------------------------------------------------------------------
+_H = "time_s,gyro_x_dps,gyro_y_dps,gyro_z_dps,acc_x_g,acc_y_g,acc_z_g\n0.00,0,0,0,0,0,0\n"
+
+
+@_quiet
+@given(text=csv_texts(), unit_check=st.booleans(), rate=st.sampled_from([None, 100.0, 0.0, -5.0, 1e9, 1e-9]))
+# found by the nightly run: time cells beyond int64 ns raised OverflowError (fixed in csv_import)
+@example(text=_H + "1e+16,0,0,0,0,0,0\n", unit_check=False, rate=None)
+@example(text=_H + "9223372037.0,0,0,0,0,0,0\n", unit_check=False, rate=None)
+def test_fuzz_csv_import_returns_clean_samples_or_a_subsea_imu_error(text, unit_check, rate):
+    from subsea_imu_ros.core.csv_import import CsvLayout, import_csv
+
+    with tempfile.TemporaryDirectory() as d:
+        p = Path(d) / "x.csv"
+        p.write_text(text, encoding="utf-8", errors="surrogatepass")
+        layout = CsvLayout(check_units=unit_check)
+        try:
+            if rate is not None:
+                layout = layout.merged(rate_hz=rate, gyro_unit="rad/s", accel_unit="m/s2")
+            res = import_csv(p, layout)
+        except SubseaImuError as err:
+            assert "\n" not in str(err) and str(err)
+            return
+    imu = res.imu
+    assert len(imu) >= 1
+    assert np.all(np.diff(imu.t_ns) > 0)
+    assert np.isfinite(imu.omega_b).all() and np.isfinite(imu.f_b).all()
+
+
+@st.composite
+def imu_records(draw, max_n=60):
+    n = draw(st.integers(1, max_n))
+    seed = draw(st.integers(0, 2**32 - 1))
+    rng = np.random.default_rng(seed)
+    t0 = draw(st.integers(0, 2**31 - 2)) * 1_000_000_000 + draw(st.integers(0, 999_999_999))
+    steps = rng.integers(1, draw(st.sampled_from([2, 1000, 10**7, 10**9])), n)
+    scale = draw(st.sampled_from([1e-12, 1e-3, 1.0, 1e3, 1e12]))
+    return ImuSamples(t0 + np.concatenate([[0], np.cumsum(steps[1:])]),
+                      rng.normal(0, scale, (n, 3)), rng.normal(0, scale, (n, 3)))
+
+
+@_quiet
+@given(imu=imu_records())
+def test_fuzz_write_csv_then_import_is_bit_exact(imu):
+    from subsea_imu_ros.core.csv_import import CsvLayout, import_csv, write_csv
+
+    with tempfile.TemporaryDirectory() as d:
+        p = Path(d) / "x.csv"
+        write_csv(p, imu)
+        back = import_csv(p, CsvLayout(check_units=False)).imu  # any magnitudes, not only a sensor at rest
+    assert np.array_equal(back.t_ns, imu.t_ns)
+    assert np.array_equal(back.omega_b, imu.omega_b) and np.array_equal(back.f_b, imu.f_b)
+
+
+# -- calibration file -------------------------------------------------------------------------------
+def _valid_calibration_doc():
+    from subsea_imu_ros.core.calibration import ImuCalibration
+    from subsea_imu_ros.core.calibration_file import calibration_to_dict
+
+    return calibration_to_dict(ImuCalibration.identity())
+
+
+def _paths(doc, prefix=()):
+    if isinstance(doc, dict):
+        for k, v in doc.items():
+            yield (*prefix, k)
+            yield from _paths(v, (*prefix, k))
+
+
+WEIRD_VALUES = st.one_of(st.none(), st.booleans(), st.integers(-3, 3), st.floats(allow_nan=True),
+                         st.text(max_size=5), st.lists(st.floats(allow_nan=True), max_size=4),
+                         st.lists(st.lists(st.floats(-2, 2), max_size=4), max_size=4),
+                         st.dictionaries(st.text(max_size=4), st.integers(), max_size=2))
+
+
+@_quiet
+@given(data=st.data())
+def test_fuzz_calibration_document_mutations_load_or_name_the_field(data):
+    from subsea_imu_ros.core.calibration_file import calibration_from_dict
+    from subsea_imu_ros.core.errors import CalibrationError
+
+    doc = _valid_calibration_doc()
+    paths = list(_paths(doc))
+    path = data.draw(st.sampled_from(paths))
+    op = data.draw(st.sampled_from(["remove", "retype", "add"]))
+    parent = doc
+    for k in path[:-1]:
+        parent = parent[k]
+    if op == "remove":
+        del parent[path[-1]]
+    elif op == "retype":
+        parent[path[-1]] = data.draw(WEIRD_VALUES)
+    else:
+        key = data.draw(st.text(alphabet=st.characters(whitelist_categories=("L", "N", "Pc", "Pd")),
+                                 min_size=1, max_size=8))
+        assume(key not in parent)
+        parent[key] = data.draw(WEIRD_VALUES)
+    try:
+        cal = calibration_from_dict(doc)
+    except CalibrationError as err:
+        text = str(err)
+        assert "\n" not in text and len(text) < 300
+        if op in ("remove", "add"):
+            assert (path[-1] if op == "remove" else key) in text or "schema" in text
+        return
+    assert op == "retype"  # a removed or unknown field must never pass silently
+    for name in ("b_a", "b_g", "M_a", "M_g"):
+        assert np.isfinite(getattr(cal, name)).all()
+
+
+@_quiet
+@given(text=st.one_of(st.text(max_size=200), st.binary(max_size=200).map(lambda b: b.decode("latin-1")),
+                      st.sampled_from(["!!python/object/apply:os.system ['touch /tmp/PWNED_h']",
+                                       "a: &x [*x]", "{", "[1, 2", "schema: 3", "- - -", "\x00",
+                                       "!!binary AAAA", "? [a]\n: b"])))
+def test_fuzz_calibration_yaml_text_loads_or_raises_calibration_error(text):
+    from subsea_imu_ros.core.calibration_file import load_calibration
+    from subsea_imu_ros.core.errors import CalibrationError
+
+    with tempfile.TemporaryDirectory() as d:
+        p = Path(d) / "c.yaml"
+        p.write_text(text, encoding="utf-8", errors="surrogatepass")
+        with pytest.raises(CalibrationError) as info:
+            load_calibration(p)
+    assert "\n" not in str(info.value)
+    assert not Path("/tmp/PWNED_h").exists()
+
+
+@_quiet
+@given(b_a=st.lists(st.floats(-1, 1), min_size=3, max_size=3), b_g=st.lists(st.floats(-0.1, 0.1), min_size=3, max_size=3),
+       m=st.lists(st.floats(-0.05, 0.05), min_size=18, max_size=18))
+def test_fuzz_calibration_save_then_load_is_exact(b_a, b_g, m):
+    import dataclasses
+
+    from subsea_imu_ros.core.calibration import ImuCalibration
+    from subsea_imu_ros.core.calibration_file import load_calibration, save_calibration
+
+    M_a = np.eye(3) + np.reshape(m[:9], (3, 3))
+    M_g = np.eye(3) + np.reshape(m[9:], (3, 3))
+    cal = dataclasses.replace(ImuCalibration.identity(), b_a=np.array(b_a), b_g=np.array(b_g), M_a=M_a, M_g=M_g)
+    with tempfile.TemporaryDirectory() as d:
+        save_calibration(cal, Path(d) / "c.yaml")
+        back = load_calibration(Path(d) / "c.yaml")
+    for name in ("b_a", "b_g", "M_a", "M_g"):
+        assert np.array_equal(getattr(back, name), getattr(cal, name)), name
+
+
+# -- quaternions and angles -------------------------------------------------------------------------
+@given(q=unit_quaternions())
+def test_fuzz_quaternion_rotvec_matrix_and_conjugate_round_trips(q):
+    assert Q.angle_between(Q.from_rotvec(Q.to_rotvec(q)), q) < 1e-12
+    assert Q.angle_between(Q.from_matrix(Q.to_matrix(q)), q) < 1e-12
+    C = Q.to_matrix(q)
+    assert np.allclose(C @ C.T, np.eye(3), atol=1e-12) and np.linalg.det(C) == pytest.approx(1.0, abs=1e-12)
+    v = np.array([0.3, -1.2, 2.5])
+    assert np.allclose(Q.rotate(Q.conjugate(q), Q.rotate(q, v)), v, atol=1e-12)
+    assert np.allclose(Q.rotate(q, v), C @ v, atol=1e-12)
+    assert np.linalg.norm(Q.to_rotvec(q)) <= math.pi + 1e-12
+
+
+@given(p=unit_quaternions(), q=unit_quaternions(), r=unit_quaternions())
+def test_fuzz_quaternion_product_is_associative_and_composes_rotations(p, q, r):
+    assert Q.angle_between(Q.multiply(Q.multiply(p, q), r), Q.multiply(p, Q.multiply(q, r))) < 1e-12
+    assert np.allclose(Q.to_matrix(Q.multiply(p, q)), Q.to_matrix(p) @ Q.to_matrix(q), atol=1e-12)
+
+
+@given(incl=st.floats(0.01, 80.0), az=st.floats(0.0, 359.999), heading=st.floats(0.0, 359.999))
+def test_fuzz_attitude_from_angles_round_trips_the_three_angles(incl, az, heading):
+    q = angles.attitude_from_angles(incl, az, heading)
+    assert float(angles.inclination_deg(q)) == pytest.approx(incl, abs=1e-9)
+    assert abs(float(angles.angle_diff_deg(angles.tilt_azimuth_deg(q), az))) < 1e-7 / max(math.sin(math.radians(incl)), 1e-3)
+    assert abs(float(angles.angle_diff_deg(angles.heading_deg(q), heading))) < 1e-7
+
+
+# -- Algorithm II invariant to blocking -------------------------------------------------------------
+@st.composite
+def strapdown_cases(draw):
+    n = draw(st.integers(2, 120))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    dt = rng.uniform(0.004, 0.006, n - 1) if draw(st.booleans()) else np.full(n - 1, 0.005)
+    t_ns = 1_765_000_000_000_000_000 + np.concatenate([[0], np.cumsum(np.round(dt * 1e9).astype(np.int64))])
+    w = rng.normal(0, draw(st.sampled_from([0.0, 0.1, 3.0])), (n, 3))
+    f = rng.normal(0, 2.0, (n, 3)) + [0.0, 0.0, G]
+    cuts = sorted(set(draw(st.lists(st.integers(1, n - 1), max_size=8))))
+    return ImuSamples(t_ns, w, f), cuts, draw(unit_quaternions()), draw(st.booleans())
+
+
+@_quiet
+@given(case=strapdown_cases())
+def test_fuzz_strapdown_is_invariant_to_splitting_the_input_into_blocks(case):
+    from subsea_imu_ros.core.strapdown import Strapdown, Trajectory, integrate
+
+    imu, cuts, q0, coning = case
+    batch = integrate(imu, q0, coning=coning)
+    sd = Strapdown(q0, coning=coning)
+    bounds = [0, *cuts, len(imu)]
+    parts = [sd.step(imu[a:b]) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+    inc = Trajectory.concatenate([*parts, sd.finish()])
+    assert np.array_equal(inc.t_ns, batch.t_ns)
+    for name in ("q_nb", "v_n", "p_n"):
+        assert np.allclose(getattr(inc, name), getattr(batch, name), rtol=0, atol=1e-9), name
