@@ -25,17 +25,18 @@ from subsea_imu_ros.core.simulate import DropParams, read_truth, simulate_sessio
 
 # The seed paper's experiments 1-3 (Table 2, Algorithm I corrected): largest speed, final
 # inclination and azimuth.  Initial azimuth and spin are ours (the paper does not give them).
+UNIT = 42  # every mems bag is recorded by the same simulated IMU unit: calibrate on the bench bags, apply to drops
 _DROP_COMMON = dict(hang_s=10.0, fall_time_s=8.0, penetration_s=1.2, rest_s=12.0, rate_hz=100.0)
 BAGS: list[dict] = [
-    dict(name="drop_exp1_mems", kind="drop", preset="mems", seed=1,
+    dict(name="drop_exp1_mems", kind="drop", preset="mems", seed=1, unit_seed=UNIT,
          drop=DropParams(terminal_velocity_mps=27.65, final_inclination_deg=4.4, final_azimuth_deg=37.2,
                          initial_azimuth_deg=15.0, spin_rate_dps=90.0, **_DROP_COMMON),
          note="seed experiment 1"),
-    dict(name="drop_exp2_mems", kind="drop", preset="mems", seed=2,
+    dict(name="drop_exp2_mems", kind="drop", preset="mems", seed=2, unit_seed=UNIT,
          drop=DropParams(terminal_velocity_mps=25.47, final_inclination_deg=5.2, final_azimuth_deg=277.4,
                          initial_azimuth_deg=200.0, spin_rate_dps=70.0, density_ratio=3.5, **_DROP_COMMON),
          note="seed experiment 2"),
-    dict(name="drop_exp3_mems", kind="drop", preset="mems", seed=3,
+    dict(name="drop_exp3_mems", kind="drop", preset="mems", seed=3, unit_seed=UNIT,
          drop=DropParams(terminal_velocity_mps=27.25, final_inclination_deg=6.4, final_azimuth_deg=130.8,
                          initial_azimuth_deg=310.0, spin_rate_dps=110.0, **_DROP_COMMON),
          note="seed experiment 3"),
@@ -43,15 +44,15 @@ BAGS: list[dict] = [
          drop=DropParams(terminal_velocity_mps=27.65, final_inclination_deg=4.4, final_azimuth_deg=37.2,
                          initial_azimuth_deg=15.0, spin_rate_dps=90.0, **_DROP_COMMON),
          note="experiment 1 geometry, error-free sensor"),
-    dict(name="tilt_mems", kind="tilt", preset="mems", seed=11,
+    dict(name="tilt_mems", kind="tilt", preset="mems", seed=11, unit_seed=UNIT,
          bench=BenchParams(kind="tilt", tilt_angles_deg=(0.0, 15.0, 30.0, 45.0, 60.0, 75.0, 90.0), n_acq=3,
                            acq_s=2.0, move_s=1.5, gap_s=0.5, lead_s=2.0),
          note="tilt clamp, planes xy and xz, 0-90 deg in 15 deg steps, 3 x 2 s per angle"),
-    dict(name="rate_table_mems", kind="rate_table", preset="mems", seed=12,
+    dict(name="rate_table_mems", kind="rate_table", preset="mems", seed=12, unit_seed=UNIT,
          bench=BenchParams(kind="rate_table", rates_dps=(30.0, -30.0, 90.0, -90.0), n_acq=2, acq_s=2.0,
                            move_s=1.5, gap_s=0.5, spin_up_s=1.5, lead_s=2.0),
          note="rate table, x/y/z up, 0 and ±30, ±90 deg/s, 2 x 2 s each"),
-    dict(name="six_position_mems", kind="six_position", preset="mems", seed=13,
+    dict(name="six_position_mems", kind="six_position", preset="mems", seed=13, unit_seed=UNIT,
          bench=BenchParams(kind="six_position", n_acq=3, acq_s=3.0, move_s=1.5, gap_s=0.5, lead_s=2.0),
          note="six-position static, 3 x 3 s each"),
 ]
@@ -59,13 +60,15 @@ BAGS: list[dict] = [
 
 def make_session(spec: dict):
     return simulate_session(spec["kind"], preset(spec["preset"]), seed=spec["seed"], drop=spec.get("drop"),
-                            bench=spec.get("bench"))
+                            bench=spec.get("bench"), unit_seed=spec.get("unit_seed"))
 
 
 def command_line(spec: dict) -> str:
     """The equivalent ``subsea-imu simulate`` call (documentation; make_bags.py is the source)."""
     parts = ["subsea-imu simulate", spec["kind"].replace("_", "-"), f"--preset {spec['preset']}",
              f"--seed {spec['seed']}"]
+    if spec.get("unit_seed") is not None:
+        parts.append(f"--unit-seed {spec['unit_seed']}")
     if spec["kind"] == "drop":
         d: DropParams = spec["drop"]
         parts += [f"--terminal-velocity {d.terminal_velocity_mps:g}", f"--final-inclination {d.final_inclination_deg:g}",
@@ -99,7 +102,10 @@ def write_readme(out: Path) -> None:
         "twist in `base_link`), plus `truth.json` (see `msg_conventions/truth_sidecar.md`) and, for bench",
         "sessions, `reference.json` (`msg_conventions/bench_reference.md`).  Start times: header stamp",
         "1765000000 s.  The sensor errors realised in each bag (biases, M matrices, temperature",
-        "coefficients, noise) are in its `truth.json` `sensor` block.",
+        "coefficients, noise) are in its `truth.json` `sensor` block.  All `mems` bags come from one",
+        f"simulated IMU unit (unit seed {UNIT}: the same bias, scale, misalignment and temperature",
+        "coefficients; each run has its own noise, drift and timing), so a calibration fitted on the",
+        "bench bags applies to the drops.",
         "",
         "## Drops",
         "",

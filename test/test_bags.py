@@ -109,3 +109,23 @@ def test_committed_bags_are_regenerated_bit_identically_from_their_sidecars():
         assert np.array_equal(imu.t_ns, s.imu.t_ns)
         assert np.array_equal(imu.f_b, s.imu.f_b) and np.array_equal(imu.omega_b, s.imu.omega_b)
     assert re.search(r"make_bags\.py", (BAGS / "README.md").read_text())
+
+
+def test_all_mems_bags_come_from_one_sensor_unit():
+    mems = [read_truth(BAGS / n)["sensor"] for n, s in SPECS.items() if s["preset"] == "mems"]
+    assert len(mems) == 6
+    for key in ("M_a", "b_a", "M_g", "b_g"):
+        assert all(m[key] == mems[0][key] for m in mems)
+    assert len({m["seed"] for m in mems}) == 6  # but every run has its own noise
+
+
+def test_ideal_drop_bag_through_the_product_strapdown_matches_its_truth():
+    from subsea_imu_ros.core import quaternion as Q
+    from subsea_imu_ros.core.strapdown import integrate
+
+    bag = BAGS / "drop_ideal"
+    imu, odo, truth = bagio.read_imu(bag), bagio.read_odometry(bag), read_truth(bag)
+    traj = integrate(imu, odo.q_nb[0])
+    n = min(len(traj.q_nb), len(odo.q_nb))
+    assert np.degrees(Q.angle_between(traj.q_nb[:n], odo.q_nb[:n])).max() < 1e-5
+    assert np.linalg.norm(traj.p_n[-1] - truth["final_position_m"]) < 1e-3

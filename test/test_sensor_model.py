@@ -180,3 +180,19 @@ def test_presets_have_the_domain_numbers_and_bad_values_are_config_errors():
         TriadErrors(noise_density=-1.0)
     with pytest.raises(ConfigError, match="drop_probability"):
         SensorModel(drop_probability=0.7)
+
+
+def test_unit_seed_fixes_the_unit_constants_and_seed_the_run_noise():
+    bench = BenchParams(kind="static", static_duration_s=5.0)
+    a = simulate_session("static", preset("mems"), seed=1, bench=bench, unit_seed=42)
+    b = simulate_session("static", preset("mems"), seed=2, bench=bench, unit_seed=42)
+    c = simulate_session("static", preset("mems"), seed=1, bench=bench, unit_seed=43)
+    for key in ("M_a", "b_a", "M_g", "b_g", "b_a_temp_coeff_per_c", "scale_g_temp_coeff_per_c"):
+        assert a.truth["sensor"][key] == b.truth["sensor"][key]
+        assert a.truth["sensor"][key] != c.truth["sensor"][key]
+    assert not np.array_equal(a.imu.omega_b, b.imu.omega_b)
+    # same run seed, other unit: the noise realisation is the same, the constants differ
+    wa = a.imu.omega_b - np.array(a.truth["sensor"]["b_g"])
+    wc = c.imu.omega_b - np.array(c.truth["sensor"]["b_g"])
+    assert np.corrcoef(wa[:, 0], wc[:, 0])[0, 1] > 0.9
+    assert a.truth["params"]["unit_seed"] == 42 and a.truth["sensor"]["unit_seed"] == 42

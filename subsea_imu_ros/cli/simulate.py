@@ -39,7 +39,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", required=True, metavar="BAG", help="rosbag2 bag directory to create")
     p.add_argument("--preset", default="mems", choices=("ideal", "mems", "tactical"),
                    help="sensor error model (default mems)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (same seed, same bag)")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the run: noise, drift, timing (same seed, same bag)")
+    p.add_argument("--unit-seed", type=int, metavar="N",
+                   help="seed of the sensor unit's constants (bias, scale, misalignment, temperature coefficients); "
+                        "sessions with the same unit seed come from the same IMU (default: --seed)")
     p.add_argument("--duration", type=float, metavar="S",
                    help="drop: total record length (sets the rest time); static: record length; "
                         "temperature_sweep: plateau and ramp length (settling: a quarter of it); other bench kinds: length of one acquisition")
@@ -138,7 +141,8 @@ def run(args: argparse.Namespace) -> int:
     sensor, drop, bench = _build(args)
     show = not (args.quiet or args.json)
     with progress_bar(1, f"simulate {args.kind}", enabled=show) as bar:
-        session = simulate_session(args.kind, sensor, seed=args.seed, drop=drop, bench=bench)
+        session = simulate_session(args.kind, sensor, seed=args.seed, drop=drop, bench=bench,
+                                   unit_seed=args.unit_seed)
         bar.update(1)
     total = message_count(session, args.odometry_rate)
     with progress_bar(total, f"write {out.name}", enabled=show, unit=" msg") as bar:

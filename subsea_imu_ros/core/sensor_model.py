@@ -56,6 +56,7 @@ __all__ = [
 MILLI_G = 1e-3 * STANDARD_GRAVITY_MPS2
 MICRO_G = 1e-6 * STANDARD_GRAVITY_MPS2
 _TRIAD_STREAMS = ("bias", "scale", "misalign", "temp", "hysteresis", "drift", "noise")
+_UNIT_STREAMS = ("bias", "scale", "misalign", "temp", "hysteresis")
 _COMMON_STREAMS = ("timing", "temperature")
 
 
@@ -151,14 +152,24 @@ class SensorModel:
         return cls(**d)
 
     # -- realisation ----------------------------------------------------------------------------
-    def realize(self, seed: int) -> SensorRealization:
-        """Draw the per-unit constants (turn-on bias, scale, misalignment, temperature coefficients)."""
-        ss_gyro, ss_accel, ss_common = np.random.SeedSequence(int(seed)).spawn(3)
+    def realize(self, seed: int, unit_seed: int | None = None) -> SensorRealization:
+        """One sensor unit in one run.
+
+        ``unit_seed`` (default: ``seed``) draws the unit's constants -- bias, scale, misalignment,
+        temperature coefficients, hysteresis signs -- so several sessions with the same
+        ``unit_seed`` are the same IMU (bench sessions + drops of one unit); ``seed`` draws the
+        run's noise, drift, timing jitter, drop-outs and temperature-sensor noise.
+        """
+        unit_seed = int(seed) if unit_seed is None else int(unit_seed)
+        run_g, run_a, ss_common = np.random.SeedSequence(int(seed)).spawn(3)
+        unit_g, unit_a, _ = np.random.SeedSequence(unit_seed).spawn(3)
         parts = {}
-        for name, ss in (("gyro", ss_gyro), ("accel", ss_accel)):
+        for name, ss_run, ss_unit in (("gyro", run_g, unit_g), ("accel", run_a, unit_a)):
             t: TriadErrors = getattr(self, name)
-            rng = dict(zip(_TRIAD_STREAMS, (np.random.default_rng(c) for c in ss.spawn(len(_TRIAD_STREAMS))),
-                           strict=True))
+            runs = ss_run.spawn(len(_TRIAD_STREAMS))
+            units = ss_unit.spawn(len(_TRIAD_STREAMS))
+            rng = {k: np.random.default_rng(units[i] if k in _UNIT_STREAMS else runs[i])
+                   for i, k in enumerate(_TRIAD_STREAMS)}
             b = np.array(t.bias, float) if t.bias is not None else rng["bias"].normal(0, t.bias_sigma, 3)
             s = np.array(t.scale, float) if t.scale is not None else rng["scale"].normal(0, t.scale_sigma, 3)
             if t.misalignment is not None:
@@ -174,7 +185,7 @@ class SensorModel:
             parts[name] = _TriadRealization(b=b, s=s, N=N, c_b=cb, c_s=cs, h=h, rng=rng)
         common = dict(zip(_COMMON_STREAMS, (np.random.default_rng(c) for c in ss_common.spawn(2)), strict=True))
         return SensorRealization(model=self, seed=int(seed), gyro=parts["gyro"], accel=parts["accel"],
-                                 streams=common)
+                                 streams=common, unit_seed=unit_seed)
 
 
 @dataclass(frozen=True, eq=False)
@@ -200,9 +211,10 @@ class SensorRealization:
     """One sensor unit: the drawn constants plus the random streams for the time-varying terms."""
 
     def __init__(self, model: SensorModel, seed: int, gyro: _TriadRealization, accel: _TriadRealization,
-                 streams: dict) -> None:
+                 streams: dict, unit_seed: int | None = None) -> None:
         self.model = model
         self.seed = seed
+        self.unit_seed = seed if unit_seed is None else unit_seed
         self.gyro = gyro
         self.accel = accel
         self.streams = streams
@@ -310,6 +322,7 @@ class SensorRealization:
         out: dict = {
             "preset": m.name,
             "seed": self.seed,
+            "unit_seed": self.unit_seed,
             "convention": ("raw = diag(1 + scale_temp_coeff (T - T_ref)) inv(M) true + b + b_temp_coeff (T - T_ref)"
                            " + hysteresis + drift + noise; calibrated = M diag(1/(1 + scale_temp_coeff (T - T_ref)))"
                            " (raw - b(T)); see core/sensor_model.py"),

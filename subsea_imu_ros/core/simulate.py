@@ -485,10 +485,12 @@ class SimSession:
 
 
 def simulate_session(kind: str = "drop", sensor=None, seed: int = 0, drop: DropParams | None = None,
-                     bench=None) -> SimSession:
+                     bench=None, unit_seed: int | None = None) -> SimSession:
     """Simulate one session of ``kind`` ("drop" or a bench kind) with a sensor model (default ideal).
 
-    The same (kind, parameters, sensor model, seed) always gives bit-identical output.
+    ``unit_seed`` (default ``seed``) fixes the sensor unit's constants (bias, scale, misalignment,
+    temperature coefficients): sessions sharing it are recorded by the same IMU; ``seed`` draws the
+    run's noise, drift and timing.  The same arguments always give bit-identical output.
     """
     from .bench_sessions import BENCH_SIM_KINDS, BenchParams, BenchTruth
     from .sensor_model import SensorModel, preset
@@ -513,7 +515,7 @@ def simulate_session(kind: str = "drop", sensor=None, seed: int = 0, drop: DropP
         t0_ns = bench.t0_ns
     else:
         raise ConfigError(f"unknown session kind {kind!r} (drop, {', '.join(BENCH_SIM_KINDS)})")
-    real = sensor.realize(seed)
+    real = sensor.realize(seed, unit_seed)
     t_ns = real.sample_times(model.nominal_t_ns())
     ts = model.sample(t_ns)
     imu = real.measure(t_ns, ts.omega_b, ts.f_b, model.temperature_c(ts.t_s), rate)
@@ -523,7 +525,8 @@ def simulate_session(kind: str = "drop", sensor=None, seed: int = 0, drop: DropP
     truth: dict = {"schema": TRUTH_SCHEMA, "kind": kind}
     truth.update(model.headline())
     truth["sensor"] = real.to_json()
-    truth["params"] = {"kind": kind, "seed": int(seed), **params_json, "sensor_model": sensor.to_json()}
+    truth["params"] = {"kind": kind, "seed": int(seed), "unit_seed": real.unit_seed, **params_json,
+                       "sensor_model": sensor.to_json()}
     reference = getattr(model, "reference", None)
     return SimSession(kind=kind, imu=imu, temperature=temperature, truth_samples=ts, truth=truth,
                       reference=reference, model=model)
@@ -537,8 +540,9 @@ def session_from_truth(truth: dict) -> SimSession:
     try:
         p = truth["params"]
         sensor = SensorModel.from_json(p["sensor_model"])
+        unit = p.get("unit_seed")
         if p["kind"] == "drop":
-            return simulate_session("drop", sensor, p["seed"], drop=DropParams.from_json(p["drop"]))
-        return simulate_session(p["kind"], sensor, p["seed"], bench=BenchParams.from_json(p["bench"]))
+            return simulate_session("drop", sensor, p["seed"], drop=DropParams.from_json(p["drop"]), unit_seed=unit)
+        return simulate_session(p["kind"], sensor, p["seed"], bench=BenchParams.from_json(p["bench"]), unit_seed=unit)
     except (KeyError, TypeError) as err:
         raise DataError(f"truth sidecar params are incomplete: {err}") from err
