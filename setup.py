@@ -15,6 +15,7 @@ EXECUTABLES = {
     "subsea-imu": "subsea_imu_ros.cli:main",
     "replay": "subsea_imu_ros.nodes.replay:main",
     "calibration": "subsea_imu_ros.nodes.calibration:main",
+    "integrator": "subsea_imu_ros.nodes.integrator:main",
 }
 
 setup(

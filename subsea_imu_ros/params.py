@@ -223,6 +223,15 @@ INTEGRATOR = (
          "launch with the in-run biases and republish (strapdown/corrected/*)", read_only=True),
     Spec("buffer_max_samples", 2_000_000, "samples kept for the corrected re-integration", read_only=True,
          lo=1000),
+    Spec("align_window", 2.0, "seconds at rest needed to level before integrating", read_only=True,
+         lo=1.0, hi=60.0),
+    Spec("flush_period", 0.005, "seconds (wall) between integration of the samples received", read_only=True,
+         lo=0.001, hi=1.0),
+    Spec("max_block", 256, "integrate at once when this many samples are waiting", read_only=True, lo=1,
+         hi=65536),
+    Spec("idle_finish", 1.0, "seconds without data after which the last (lagging) states are flushed",
+         read_only=True, lo=0.05),
+    Spec("correction_period", 1.0, "seconds between checks for a complete launch", read_only=True, lo=0.05),
 )
 
 SUMMARY = (
@@ -298,6 +307,11 @@ class IntegratorConfig:
     gap_factor: float
     correct_after_rest: bool
     buffer_max_samples: int
+    align_window: float
+    flush_period: float
+    max_block: int
+    idle_finish: float
+    correction_period: float
 
     @classmethod
     def from_values(cls, values: Mapping[str, Any]) -> IntegratorConfig:

@@ -86,6 +86,7 @@ def test_replay_executable_refuses_a_bad_parameter_with_the_reason(colcon_instal
 # executable -> (parameters, a log line it prints once it runs)
 RUNNING = {
     "calibration": ((), "no calibration_file: identity"),
+    "integrator": (("nav_frame:=ned",), "waiting for 2 s at rest to align"),
 }
 
 

@@ -1,0 +1,352 @@
+"""``integrator``: Algorithm II (the core's incremental quaternion strapdown) on the live stream.
+
+Subscribes ``imu/data_calibrated``.  Until aligned it looks for a motionless stretch of
+``align_window`` seconds (the hang before release; the core's rest detector on the latest samples)
+and levels on its mean specific force with ``initial_azimuth_deg`` (core ``strapdown.align``); the
+strapdown starts at the first sample of that stretch.  Then every sample is integrated (dt from the
+header stamps) by :class:`~subsea_imu_ros.core.strapdown.Strapdown`, in small blocks (flushed every
+``flush_period`` s or at ``max_block`` samples) so high rates keep up.  Published:
+
+* ``strapdown/odometry`` (nav_msgs/Odometry): pose in ``odom`` (ENU) or ``odom_ned``, twist in
+  ``child_frame_id`` (body), covariances grown from the messages' noise variances
+  (:mod:`subsea_imu_ros.core.error_growth`); the strapdown emits states 3 samples late (its cubic
+  needs the next samples), and when the stream stops for ``idle_finish`` s the last ones are flushed;
+* ``strapdown/path`` (nav_msgs/Path, transient-local): every ``path_decimation``-th state, every
+  ``path_period`` s.
+
+Live, only the biases known so far are removed (the calibration file upstream).  Once the launch is
+complete -- the core's segmentation finds hang, release, impact and the rest after it -- the buffered
+record is re-integrated exactly as the batch core does it (in-run biases from the rest windows,
+``core.summary.algorithm_two``), and the result is published as the **corrected** solution:
+``strapdown/corrected/path`` (transient-local) and ``strapdown/corrected/odometry`` (the final
+state; ``header.frame_id`` as above), with a log line.  It is redone while more rest data arrives,
+so the last one equals the batch result on the whole record.
+
+Stamp faults: NaN/Inf samples and stamps that repeat or go backwards are dropped and counted; a step
+longer than ``gap_factor`` nominal periods is reported (integrated across, like the batch core).
+Service ``~/reset`` (std_srvs/Trigger) forgets everything and aligns again.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections import deque
+
+import numpy as np
+from rclpy.node import Node
+from std_srvs.srv import Trigger
+
+from .. import params as P
+from ..conversions import Imu, Odometry, Path, odometry_msg, path_msg, stamp_to_ns
+from ..core import quaternion as Q
+from ..core.angles import heading_deg, inclination_deg, tilt_azimuth_deg
+from ..core.error_growth import ErrorGrowth
+from ..core.errors import DataError, SegmentationError, SubseaImuError
+from ..core.frames import C_ENU_NED, NS_PER_S
+from ..core.rest import detect_rest_windows
+from ..core.strapdown import Strapdown, Trajectory, align
+from ..core.types import ImuSamples
+from ..qos import imu_subscription_qos, latched_qos, odometry_qos
+from ._buffer import SampleBuffer
+from ._main import ExitRequest, run
+
+__all__ = ["IntegratorNode", "main", "corrected_batch"]
+
+_Q_NED_ENU = Q.from_matrix(C_ENU_NED)
+
+
+def corrected_batch(imu: ImuSamples, *, initial_azimuth_deg: float, gravity_mps2: float, nav_frame: str):
+    """The batch core's corrected Algorithm II on a whole record: (segments, biases, StrapdownResult).
+
+    Raises SegmentationError while the launch is incomplete.
+    """
+    from ..core.inrun_bias import estimate_inrun_biases
+    from ..core.segments import segment_launch
+    from ..core.summary import algorithm_two
+
+    seg = segment_launch(imu, gravity_mps2=gravity_mps2)
+    biases = estimate_inrun_biases(imu, rest_window=seg.rest, hang_window=seg.hang, gravity_mps2=gravity_mps2)
+    sd = algorithm_two(imu, seg, biases, initial_azimuth_deg=initial_azimuth_deg, gravity_mps2=gravity_mps2,
+                       nav_frame=nav_frame)
+    return seg, biases, sd
+
+
+class IntegratorNode(Node):
+    """Strapdown integrator node (see module docstring).  ``defaults`` replaces parameter defaults."""
+
+    def __init__(self, exit_request: ExitRequest | None = None, *, defaults=None, **node_kw):
+        super().__init__("integrator", **node_kw)
+        self.cfg = P.IntegratorConfig.from_values(P.declare(self, P.INTEGRATOR, defaults))
+        c = self.cfg
+        self.odom_pub = self.create_publisher(Odometry, "strapdown/odometry", odometry_qos())
+        self.path_pub = self.create_publisher(Path, "strapdown/path", latched_qos())
+        self.corr_odom_pub = self.create_publisher(Odometry, "strapdown/corrected/odometry", latched_qos())
+        self.corr_path_pub = self.create_publisher(Path, "strapdown/corrected/path", latched_qos())
+        self.create_subscription(Imu, "imu/data_calibrated", self._on_imu, imu_subscription_qos(c.imu_qos))
+        self.create_service(Trigger, "~/reset", self._srv_reset)
+        self.add_on_set_parameters_callback(P.on_set(P.INTEGRATOR, self._apply_params))
+        self.create_timer(c.flush_period, self._flush)
+        self.create_timer(c.path_period, self._publish_path)
+        self.create_timer(c.correction_period, self._try_correction)
+        self._warned_at: dict[str, float] = {}
+        self._reset_state()
+        self.get_logger().info(
+            f"strapdown in {c.odom_frame} ({c.nav_frame.upper()}), g = {c.gravity_mps2:g} m/s^2, "
+            f"initial azimuth {c.initial_azimuth_deg:g} deg; waiting for {c.align_window:g} s at rest to align"
+        )
+
+    # -- state ----------------------------------------------------------------------------------
+    def _reset_state(self) -> None:
+        self.buffer = SampleBuffer(self.cfg.buffer_max_samples)
+        self._pending: list[tuple[int, tuple, tuple]] = []
+        self._dts: deque = deque(maxlen=64)
+        self._last_t_ns: int | None = None
+        self._last_rx = time.monotonic()
+        self.sd: Strapdown | None = None
+        self.q0_nb: np.ndarray | None = None
+        self.align_index: int | None = None  # buffer index where the strapdown starts
+        self._align_tried_at_ns: int | None = None
+        self._fed = 0  # buffer samples fed to the strapdown (from align_index)
+        self._emitted = 0  # states emitted
+        self._finished = False
+        self.trajectory_parts: list[Trajectory] = []
+        self._path_t: list[int] = []
+        self._path_p: list[np.ndarray] = []
+        self._path_q: list[np.ndarray] = []
+        self._path_dirty = False
+        self.errors = ErrorGrowth(self.cfg.gravity_mps2)
+        self._var_w = np.zeros(3)
+        self._var_f = np.zeros(3)
+        self.received = 0
+        self.dropped_nonfinite = 0
+        self.dropped_backwards = 0
+        self.gaps = 0
+        self.corrected = None  # (segments, biases, StrapdownResult) of the latest correction
+        self.corrected_samples = 0
+        self._corr_tried_n = 0
+        self._corr_next = 0.0
+
+    def _apply_params(self, changes: dict) -> None:
+        for key in ("path_decimation", "odometry_decimation"):
+            if key in changes:
+                self.cfg = P.IntegratorConfig(**{**self.cfg.__dict__, key: changes[key]})
+
+    def _srv_reset(self, _req, resp):
+        n = len(self.buffer)
+        self._reset_state()
+        self.path_pub.publish(path_msg([], np.zeros((0, 3)), np.zeros((0, 4)), self.cfg.odom_frame))
+        resp.success = True
+        resp.message = f"reset after {n} samples; aligning again"
+        self.get_logger().info(resp.message)
+        return resp
+
+    def _warn(self, key: str, text: str, period_s: float = 5.0) -> None:
+        now = time.monotonic()
+        if now - self._warned_at.get(key, -math.inf) >= period_s:
+            self._warned_at[key] = now
+            self.get_logger().warning(text)
+
+    # -- input ----------------------------------------------------------------------------------
+    def _on_imu(self, msg: Imu) -> None:
+        self.received += 1
+        self._last_rx = time.monotonic()
+        av, la = msg.angular_velocity, msg.linear_acceleration
+        w = (av.x, av.y, av.z)
+        f = (la.x, la.y, la.z)
+        if not (all(map(math.isfinite, w)) and all(map(math.isfinite, f))):
+            self.dropped_nonfinite += 1
+            self._warn("nan", f"dropped {self.dropped_nonfinite} Imu message(s) with NaN/Inf")
+            return
+        t = stamp_to_ns(msg.header.stamp)
+        last = self._last_t_ns
+        if last is not None:
+            if t <= last:
+                self.dropped_backwards += 1
+                what = "repeats" if t == last else "goes backwards"
+                self._warn("back", f"time {what} at {t / NS_PER_S:.6f} s (previous {last / NS_PER_S:.6f} s): "
+                           f"sample dropped ({self.dropped_backwards} so far)")
+                return
+            dt = t - last
+            if len(self._dts) >= 8 and dt > self.cfg.gap_factor * np.median(self._dts):
+                self.gaps += 1
+                self._warn("gap", f"gap of {dt / NS_PER_S:.4f} s in the IMU stamps at {last / NS_PER_S:.6f} s "
+                           f"({self.gaps} so far); integrating across it")
+            else:
+                self._dts.append(dt)
+        self._last_t_ns = t
+        cw, cf = msg.angular_velocity_covariance, msg.linear_acceleration_covariance
+        self._var_w = np.array((cw[0], cw[4], cw[8]))
+        self._var_f = np.array((cf[0], cf[4], cf[8]))
+        if self.buffer.frame_id != msg.header.frame_id and len(self.buffer) == 0:
+            self.buffer.frame_id = msg.header.frame_id
+        self.buffer.append(t, w, f)
+        if len(self.buffer) - (self.align_index or 0) - self._fed >= self.cfg.max_block:
+            self._flush()
+
+    # -- alignment and integration --------------------------------------------------------------
+    def _try_align(self) -> None:
+        n = len(self.buffer)
+        t_last = self.buffer.last_t_ns
+        if n < 10 or t_last is None:
+            return
+        if self._align_tried_at_ns is not None and t_last - self._align_tried_at_ns < 0.25 * NS_PER_S:
+            return
+        self._align_tried_at_ns = t_last
+        # the latest align_window seconds (plus a window's margin)
+        t_all = self.buffer._t[:n]
+        i0 = int(np.searchsorted(t_all, t_last - int((self.cfg.align_window + 0.5) * NS_PER_S)))
+        recent = self.buffer.samples(i0)
+        if (recent.t_ns[-1] - recent.t_ns[0]) < self.cfg.align_window * NS_PER_S:
+            return
+        try:
+            wins = detect_rest_windows(recent, min_duration_s=self.cfg.align_window, gravity_mps2=self.cfg.gravity_mps2)
+        except DataError as err:
+            self._warn("align", f"alignment check failed: {err}")
+            return
+        if not wins:
+            return
+        a, b = wins[0]
+        try:
+            q0 = align(recent.f_b[a:b].mean(axis=0), self.cfg.initial_azimuth_deg)
+        except DataError as err:
+            self._warn("align", f"cannot align yet: {err}")
+            return
+        self.q0_nb = q0
+        self.align_index = i0 + a
+        self.sd = Strapdown(q0, gravity_mps2=self.cfg.gravity_mps2, max_dt_ratio=None)
+        self._fed = 0
+        self.get_logger().info(
+            f"aligned on {b - a} samples at rest from {recent.t_ns[a] / NS_PER_S:.3f} s: inclination "
+            f"{float(inclination_deg(q0)):.2f} deg, heading {float(heading_deg(q0)):.1f} deg"
+        )
+
+    def _flush(self) -> None:
+        if self.sd is None:
+            self._try_align()
+            if self.sd is None:
+                return
+        start = self.align_index + self._fed
+        n = len(self.buffer)
+        if n > start:
+            if self._finished:  # data again after an idle flush: continue from the last state
+                st = self.sd.state
+                self.sd = Strapdown(st.q_nb, v0_n=st.v_n, p0_n=st.p_n, gravity_mps2=self.cfg.gravity_mps2,
+                                    max_dt_ratio=None)
+                self._finished = False
+            block = self.buffer.samples(start, n)
+            try:
+                states = self.sd.step(block)
+            except DataError as err:
+                self._warn("step", f"block not integrated: {err}")
+                self._fed = n - self.align_index
+                return
+            self._fed = n - self.align_index
+            self._emit(states)
+        elif not self._finished and self._fed and time.monotonic() - self._last_rx > self.cfg.idle_finish:
+            self._finished = True
+            self._emit(self.sd.finish())
+
+    def _emit(self, states: Trajectory) -> None:
+        k = len(states)
+        if k == 0:
+            return
+        self.trajectory_parts.append(states)
+        t = states.t_ns
+        prev = self.trajectory_parts[-2].t_ns[-1] if len(self.trajectory_parts) > 1 else t[0]
+        h = np.diff(np.concatenate([[prev], t])) / NS_PER_S
+        self.errors.step(h, np.broadcast_to(self._var_w, (k, 3)), np.broadcast_to(self._var_f, (k, 3)))
+        p_n, q_nb = self._to_frame(states.p_n, states.q_nb)
+        v_b = states.v_b()
+        idx = self.align_index + self._emitted + np.arange(k)
+        omega = self.buffer._w[np.minimum(idx, len(self.buffer) - 1)]
+        dec_o, dec_p = self.cfg.odometry_decimation, self.cfg.path_decimation
+        for j in range(k):
+            g = self._emitted + j
+            if g % dec_o == 0 or j == k - 1 and self._finished:
+                C = Q.to_matrix(states.q_nb[j]) if self.cfg.nav_frame == "enu" else Q.to_matrix(q_nb[j])
+                self.odom_pub.publish(odometry_msg(
+                    int(t[j]), p_n[j], q_nb[j], v_b[j], omega[j], frame_id=self.cfg.odom_frame,
+                    child_frame_id=self.cfg.child_frame_id, pose_cov=self.errors.pose_covariance(C),
+                    twist_cov=self.errors.twist_covariance(C, self._var_w)))
+            if g % dec_p == 0:
+                self._path_t.append(int(t[j]))
+                self._path_p.append(p_n[j])
+                self._path_q.append(q_nb[j])
+                self._path_dirty = True
+        self._emitted += k
+
+    def _to_frame(self, p_n: np.ndarray, q_nb: np.ndarray):
+        """ENU states -> the published navigation frame."""
+        if self.cfg.nav_frame == "ned":
+            return p_n @ C_ENU_NED.T, Q.multiply(_Q_NED_ENU, q_nb)
+        return p_n, q_nb
+
+    def _publish_path(self) -> None:
+        if not self._path_dirty:
+            return
+        self._path_dirty = False
+        self.path_pub.publish(path_msg(self._path_t, np.array(self._path_p), np.array(self._path_q),
+                                       self.cfg.odom_frame))
+
+    @property
+    def trajectory(self) -> Trajectory:
+        """Every live state emitted so far (ENU)."""
+        return Trajectory.concatenate(self.trajectory_parts)
+
+    # -- correction after the rest ----------------------------------------------------------------
+    def _try_correction(self) -> None:
+        n = len(self.buffer)
+        if not self.cfg.correct_after_rest or n == self._corr_tried_n or n < 100:
+            return
+        now = time.monotonic()
+        if now < self._corr_next:
+            return
+        self._corr_tried_n = n
+        imu = self.buffer.samples()
+        t0 = time.monotonic()
+        try:
+            result = corrected_batch(imu, initial_azimuth_deg=self.cfg.initial_azimuth_deg,
+                                     gravity_mps2=self.cfg.gravity_mps2, nav_frame=self.cfg.nav_frame)
+        except SegmentationError:
+            return  # launch not complete yet
+        except SubseaImuError as err:
+            self._warn("corr", f"corrected re-integration failed: {err}", 30.0)
+            return
+        except ImportError as err:
+            self._warn("corr", f"corrected re-integration unavailable: {err}", 3600.0)
+            return
+        finally:
+            cost = time.monotonic() - t0
+            self._corr_next = time.monotonic() + 10.0 * cost  # long records: back off
+        seg, biases, sd = result
+        first = self.corrected is None
+        self.corrected = result
+        self.corrected_samples = n
+        traj = sd.trajectory
+        p_n, q_nb = self._to_frame(traj.p_n, traj.q_nb)
+        dec = self.cfg.path_decimation
+        keep = np.unique(np.r_[np.arange(0, len(traj), dec), len(traj) - 1])
+        self.corr_path_pub.publish(path_msg(traj.t_ns[keep], p_n[keep], q_nb[keep], self.cfg.odom_frame))
+        v_b = traj.v_b()
+        last = len(traj) - 1
+        omega = imu.omega_b[-1] - biases.b_g if hasattr(biases, "b_g") else imu.omega_b[-1]
+        self.corr_odom_pub.publish(odometry_msg(
+            int(traj.t_ns[last]), p_n[last], q_nb[last], v_b[last], omega, frame_id=self.cfg.odom_frame,
+            child_frame_id=self.cfg.child_frame_id))
+        q_end = traj.q_nb[-1]
+        self.get_logger().info(
+            f"{'corrected' if first else 'corrected again'} with in-run biases ({n} samples): inclination "
+            f"{float(inclination_deg(q_end)):.2f} deg, azimuth {float(tilt_azimuth_deg(q_end)):.1f} deg, "
+            f"heading {float(heading_deg(q_end)):.1f} deg, max speed {sd.terminal_velocity_mps:.2f} m/s; "
+            f"published on {self.corr_path_pub.topic_name} and {self.corr_odom_pub.topic_name}"
+        )
+
+
+def main(args=None) -> int:
+    return run([lambda ex: IntegratorNode(ex)], name="integrator", args=args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
