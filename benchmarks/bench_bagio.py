@@ -1,7 +1,8 @@
 """Benchmark: bagio write and read throughput, 100k sensor_msgs/Imu messages per storage format.
 
 For each format (mcap, sqlite3, ros1): ``write_imu_bag`` of ``--messages`` samples with
-covariances; ``read_imu`` (read_all); ``iter_blocks(8192)``; and as a reference rosbags' own
+covariances; ``read_imu`` (read_all); ``iter_blocks(8192)``; ``iter_raw`` (CDR bytes, converted from ROS 1 for
+the ros1 bag: what the replay node publishes); and as a reference rosbags' own
 ``AnyReader`` loop with ``deserialize`` of every message (what a per-message reader costs).
 Best of ``--repeat`` runs, messages per second.  Also checks the read data equal the written data.
 
@@ -61,7 +62,7 @@ def main(argv=None) -> int:
         f"# bagio throughput: {n} sensor_msgs/Imu messages (with covariances), best of {args.repeat}, messages/s",
         f"# python {platform.python_version()}, numpy {np.__version__}, rosbags {version('rosbags')}, "
         f"{platform.machine()} ({os.cpu_count()} cpu, shared: numbers vary with load)",
-        f"{'format':8} {'write':>10} {'read_all':>10} {'iter_blocks':>12} {'rosbags_deser':>14} {'MB':>6} equal",
+        f"{'format':8} {'write':>10} {'read_all':>10} {'iter_blocks':>12} {'iter_raw':>9} {'rosbags_deser':>14} {'MB':>6} equal",
     ]
     with tempfile.TemporaryDirectory() as tmp:
         for storage in bagio.STORAGES:
@@ -83,15 +84,21 @@ def main(argv=None) -> int:
 
             t_b, nb = best_of(blocks, args.repeat)
 
+            def raw(path=path):
+                with bagio.ImuBagReader(path) as r:
+                    return sum(1 for _ in r.iter_raw())
+
+            t_x, nx = best_of(raw, args.repeat)
+
             def deser(path=path):
                 with AnyReader([path], default_typestore=bagio.jazzy_typestore()) as r:
                     return sum(1 for c, _, raw in r.messages() if r.deserialize(raw, c.msgtype) is not None)
 
             t_d, nd = best_of(deser, args.repeat)
             size = sum(f.stat().st_size for f in ([path] if path.is_file() else path.iterdir())) / 1e6
-            equal = (nb == nd == n and np.array_equal(back.t_ns, imu.t_ns) and np.array_equal(back.f_b, imu.f_b)
+            equal = (nb == nd == nx == n and np.array_equal(back.t_ns, imu.t_ns) and np.array_equal(back.f_b, imu.f_b)
                      and np.array_equal(back.omega_cov, imu.omega_cov))
-            lines.append(f"{storage:8} {n / t_w:10.0f} {n / t_r:10.0f} {n / t_b:12.0f} {n / t_d:14.0f} "
+            lines.append(f"{storage:8} {n / t_w:10.0f} {n / t_r:10.0f} {n / t_b:12.0f} {n / t_x:9.0f} {n / t_d:14.0f} "
                          f"{size:6.1f} {equal}")
     text = "\n".join(lines)
     print(text)
