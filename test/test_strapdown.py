@@ -264,3 +264,27 @@ def test_bad_parameters_are_data_errors():
     sd.finish()
     with pytest.raises(DataError, match="finished"):
         sd.step(_stationary())
+
+
+# -- ideal simulated drops (core.simulate, error-free sensor) ---------------------------------
+@pytest.mark.parametrize("params", [{}, {"spin_rate_dps": 720.0}, {"rate_hz": 50.0, "spin_rate_dps": 360.0},
+                                    {"spin_rate_dps": 360.0, "sway_amplitude_deg": 2.0}])
+def test_ideal_drop_final_attitude_position_and_terminal_velocity(params):
+    from subsea_imu_ros.core import simulate as sim
+    from subsea_imu_ros.core.sensor_model import preset
+
+    ses = sim.simulate_session("drop", preset("ideal"), seed=0, drop=sim.DropParams(**params))
+    imu, ts, truth = ses.imu, ses.truth_samples, ses.truth
+    if params.get("sway_amplitude_deg"):
+        q0 = ts.q_nb[0]  # a swaying hang is not a levelling window: start from the true attitude
+    else:
+        hang = imu.t_s < truth["release_time"] - 0.5
+        q0 = align(imu.f_b[hang].mean(axis=0), truth["initial_azimuth_deg"])
+    tr = integrate(imu, q0)
+    assert _att_err_deg(tr.q_nb[-1], ts.q_nb[-1]) < 1e-3
+    assert np.linalg.norm(tr.p_n[-1] - np.array(truth["final_position_m"])) < 0.05
+    assert abs(np.linalg.norm(tr.v_n, axis=1).max() - truth["terminal_velocity_mps"]) < 0.01
+    assert np.linalg.norm(tr.v_n[-1]) < 0.01  # back to rest
+    assert angles.inclination_deg(tr.q_nb[-1]) == pytest.approx(truth["final_inclination_deg"], abs=1e-3)
+    assert abs(angles.angle_diff_deg(angles.tilt_azimuth_deg(tr.q_nb[-1]), truth["final_azimuth_deg"])) < 1e-2
+    assert abs(angles.angle_diff_deg(angles.heading_deg(tr.q_nb[-1]), truth["final_heading_deg"])) < 1e-3
