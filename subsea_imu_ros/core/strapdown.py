@@ -225,16 +225,24 @@ def _combine(M: list[list[np.ndarray]], y: list[np.ndarray]) -> list[np.ndarray]
     return out
 
 
-def _weights(M: list[list[np.ndarray]], h: np.ndarray, power_shift: int) -> list[np.ndarray]:
+def _powers(h: np.ndarray, p_max: int) -> list[np.ndarray]:
+    """[h^0, h^1, ..., h^p_max] by repeated multiplication (array ``**`` is several times slower)."""
+    out = [np.ones_like(h), h]
+    for _ in range(2, p_max + 1):
+        out.append(out[-1] * h)
+    return out
+
+
+def _weights(M: list[list[np.ndarray]], hp: list[np.ndarray], power_shift: int) -> list[np.ndarray]:
     """Per-node weights of ∫_0^h p (power_shift=1) or ∫_0^h (h - tau) p (power_shift=2):
-    ∫ tau^i = h^(i+1)/(i+1), ∫ (h - tau) tau^i = h^(i+2)/((i+1)(i+2))."""
+    ∫ tau^i = h^(i+1)/(i+1), ∫ (h - tau) tau^i = h^(i+2)/((i+1)(i+2)); ``hp`` from _powers."""
     m = len(M)
-    hp = [h ** (i + power_shift) / (i + 1) / (1 if power_shift == 1 else i + 2) for i in range(m)]
+    c = [hp[i + power_shift] * (1.0 / ((i + 1) * (1 if power_shift == 1 else i + 2))) for i in range(m)]
     out = []
     for j in range(m):
-        acc = M[0][j] * hp[0]
+        acc = M[0][j] * c[0]
         for i in range(1, m):
-            acc += M[i][j] * hp[i]
+            acc += M[i][j] * c[i]
         out.append(acc)
     return out
 
@@ -247,28 +255,20 @@ def _integral(coef: list[np.ndarray], h: np.ndarray) -> np.ndarray:
     return acc * h
 
 
-def _pair_integral(A: list[np.ndarray], B: list[np.ndarray], h: np.ndarray) -> np.ndarray:
-    """1/2 ∫_0^h (theta × f + v × omega) dtau, exact for polynomials, (3, n).
-
-    omega = sum A_i tau^i, f = sum B_j tau^j, theta = ∫omega, v = ∫f; the integral is
-    1/2 sum_{i != j} A_i × B_j h^(i+j+2) (j - i) / ((i+1)(j+1)(i+j+2)).  With B = A it is twice
-    the coning term 1/2 ∫ theta × omega (the (i, j) and (j, i) terms are equal); with B the force
-    polynomial it is the sculling term.
-    """
-    same = A is B
+def _coning(A: list[np.ndarray], hp: list[np.ndarray]) -> np.ndarray:
+    """Coning term 1/2 ∫_0^h theta(tau) × omega(tau) dtau, exact for omega = sum_i A_i tau^i,
+    theta = ∫_0^tau omega:  1/2 sum_{i<j} A_i × A_j h^(i+j+2) (j - i) / ((i+1)(j+1)(i+j+2)).
+    ``hp`` = powers of h (from _powers, up to 2 len(A)); returns (3, n)."""
     out = None
-    for i in range(len(A)):
+    for i in range(len(A) - 1):
         acc = None
-        for j in range(i + 1 if same else 0, len(B)):
-            if i == j:
-                continue
-            cf = (2.0 if same else 1.0) * 0.5 * (j - i) / ((i + 1) * (j + 1) * (i + j + 2))
-            term = B[j] * (cf * h ** (i + j + 2))
+        for j in range(i + 1, len(A)):
+            cf = 0.5 * (j - i) / ((i + 1) * (j + 1) * (i + j + 2))
+            term = A[j] * (hp[i + j + 2] * cf)
             acc = term if acc is None else acc + term
-        if acc is not None:
-            c = _cross(A[i], acc)
-            out = c if out is None else out + c
-    return np.zeros((3, len(h))) if out is None else out
+        c = _cross(A[i], acc)
+        out = c if out is None else out + c
+    return np.zeros((3, len(hp[0]))) if out is None else out
 
 
 def _nodes(buf: np.ndarray, s: np.ndarray, m: int) -> list[np.ndarray]:
@@ -290,15 +290,22 @@ def _intervals(t_ns, w, f, k, s, m, kind, coning, nav_force):
     position increments (zero-padded when m < 4); otherwise dv_b (n, 3), the velocity increment in
     b(t_k), and with coning ds_b (n, 3), its position counterpart ∫ (h - tau) C_bk_b f_b dtau.
     """
-    tk = t_ns[k]
-    h = (t_ns[k + 1] - tk).astype(np.float64) / NS_PER_S
-    x = [(t_ns[s + j] - tk).astype(np.float64) / NS_PER_S for j in range(m)]  # exact ns -> s
+    n = len(k)
+    if n and s[-1] - s[0] == n - 1 and k[-1] - k[0] == n - 1:  # consecutive: slices, no gathers
+        tk = t_ns[k[0]:k[0] + n]
+        h = (t_ns[k[0] + 1:k[0] + 1 + n] - tk).astype(np.float64) * (1.0 / NS_PER_S)
+        x = [(t_ns[s[0] + j:s[0] + j + n] - tk).astype(np.float64) * (1.0 / NS_PER_S) for j in range(m)]
+    else:
+        tk = t_ns[k]
+        h = (t_ns[k + 1] - tk).astype(np.float64) * (1.0 / NS_PER_S)
+        x = [(t_ns[s + j] - tk).astype(np.float64) * (1.0 / NS_PER_S) for j in range(m)]  # exact ns
     M = _basis(x)
+    hp = _powers(h, 2 * m)
     out: dict[str, np.ndarray] = {"h": h}
     if kind == "rates":
         wn = _nodes(w, s, m)
         A = _combine(M, wn)  # omega_b(tau) coefficients, (3, n) each
-        Wq = _weights(M, h, 1)
+        Wq = _weights(M, hp, 1)
         dtheta = Wq[0] * wn[0]
         for j in range(1, m):
             dtheta += Wq[j] * wn[j]
@@ -321,10 +328,10 @@ def _intervals(t_ns, w, f, k, s, m, kind, coning, nav_force):
         cw_a, cf_a = np.stack(cw, axis=0), np.stack(cf, axis=0)  # (m, 3, n)
         dtheta = cw_a[pos + 1, :, rows].T - cw_a[pos, :, rows].T
         dv = cf_a[pos + 1, :, rows].T - cf_a[pos, :, rows].T
-    sigma = dtheta + 0.5 * _pair_integral(A, A, h) if coning else dtheta  # + coning correction
+    sigma = dtheta + _coning(A, hp) if coning else dtheta  # + coning correction
     out["dq"] = Q.from_rotvec(sigma.T)
     if nav_force:
-        Uv = _weights(M, h, 2)
+        Uv = _weights(M, hp, 2)
         pad = [np.zeros_like(h)] * (4 - m)
         out["W"] = np.stack(Wq + pad, axis=1)
         out["U"] = np.stack(Uv + pad, axis=1)
@@ -345,7 +352,7 @@ def _intervals(t_ns, w, f, k, s, m, kind, coning, nav_force):
     ds_b = np.zeros((3, len(h)))
     for xg, wg in zip(_GL_X, _GL_W, strict=True):
         tau = h * xg
-        sig_g = _integral(A, tau) + 0.5 * _pair_integral(A, A, tau)
+        sig_g = _integral(A, tau) + _coning(A, _powers(tau, 2 * len(A)))
         f_g = B[-1].copy()
         for i in range(len(B) - 2, -1, -1):
             f_g = f_g * tau + B[i]
@@ -360,45 +367,50 @@ def _intervals(t_ns, w, f, k, s, m, kind, coning, nav_force):
 def prefix_product(q0: np.ndarray, dq: np.ndarray) -> np.ndarray:
     """Running products ``q0 ⊗ dq[0] ⊗ ... ⊗ dq[i]`` for i = 0..n-1, shape (n, 4).
 
-    Blocked scan: the n factors are cut into ~sqrt(n) rows of ~sqrt(n); the running product along
-    the rows is taken for all rows at once (vectorised), the row totals are scanned recursively,
-    and each row is then premultiplied by the product of everything before it.  O(n) products,
-    O(sqrt(n)) Python steps, renormalised once per level.
+    Blocked scan: the n factors are cut into rows of at most 128; the running product along the
+    rows is taken for all rows at once (vectorised), the row totals are scanned recursively, and
+    each row is then premultiplied by the product of everything before it.  O(n) products, about
+    128 log_128(n) Python steps, renormalised once per level.
     """
     q0 = np.asarray(q0, dtype=np.float64)
     dq = np.asarray(dq, dtype=np.float64)
     if dq.shape[0] == 0:
         return np.zeros((0, 4))
-    return _scan_cm(q0, np.ascontiguousarray(dq.T)).T.copy()
+    out = _scan(q0, dq)
+    return out / np.sqrt(np.sum(out * out, axis=1))[:, None]
 
 
-def _scan_cm(q0: np.ndarray, dq: np.ndarray) -> np.ndarray:
-    """prefix_product on component-major (4, n) factors; returns (4, n)."""
-    n = dq.shape[1]
+def _scan(q0: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    """Unnormalised prefix products of dq (n, 4) after q0; returns (n, 4).  Inside, quaternions
+    are component-major (4, cols, rows) so each vectorised step works on contiguous rows."""
+    n = dq.shape[0]
     if n <= 32:
-        out = np.empty((4, n))
+        out = np.empty((n, 4))
         acc = q0
         for i in range(n):
-            acc = Q.multiply(acc, dq[:, i])
-            out[:, i] = acc
-        return out / np.sqrt(np.sum(out * out, axis=0))
-    cols = int(np.ceil(np.sqrt(n)))
+            acc = Q.multiply(acc, dq[i])
+            out[i] = acc
+        return out
+    cols = min(int(np.ceil(np.sqrt(n))), 128)  # sequential steps, each vectorised over rows
     rows = -(-n // cols)
-    grid = np.empty((4, rows * cols))
-    grid[:, :n] = dq
-    grid[:, n:] = np.array([0.0, 0.0, 0.0, 1.0])[:, None]
-    # grid[:, j, r] = factor r * cols + j: step j runs across all rows at once
-    grid = np.ascontiguousarray(grid.reshape(4, rows, cols).transpose(0, 2, 1))
+    full = n // cols
+    # grid[:, j, r] = dq[r * cols + j] (padded with the identity)
+    grid = np.empty((4, cols, rows))
+    gt = grid.transpose(0, 2, 1)  # view (4, rows, cols)
+    gt[:, :full, :] = dq[:full * cols].T.reshape(4, full, cols)
+    if full < rows:
+        rest = n - full * cols
+        gt[:, full, :rest] = dq[full * cols:].T
+        gt[:, full, rest:] = np.array([0.0, 0.0, 0.0, 1.0])[:, None]
     for j in range(1, cols):
         grid[:, j] = Q.multiply_cm(grid[:, j - 1], grid[:, j])
-    totals = grid[:, cols - 1]  # (4, rows)
     before = np.empty((4, rows))
     before[:, 0] = q0
     if rows > 1:
-        before[:, 1:] = _scan_cm(q0, np.ascontiguousarray(totals[:, :-1]))
+        tot = _scan(q0, np.ascontiguousarray(grid[:, cols - 1, :-1].T))  # (rows - 1, 4)
+        before[:, 1:] = (tot / np.sqrt(np.sum(tot * tot, axis=1))[:, None]).T
     out = Q.multiply_cm(before[:, None, :], grid)  # (4, cols, rows)
-    out = out.transpose(0, 2, 1).reshape(4, rows * cols)[:, :n]
-    return out / np.sqrt(np.sum(out * out, axis=0))
+    return out.transpose(2, 1, 0).reshape(rows * cols, 4)[:n]
 
 
 # ----------------------------------------------------------------------------------------------
@@ -600,8 +612,7 @@ class Strapdown:
             iv = _intervals(self._bt, self._bw, self._bf, j, s, m, self.kind, self.coning, self._nav_force)
             dq_parts.append(iv.pop("dq"))
             if self._nav_force:
-                # nodes of short records (m < 4) padded with zero weights at a valid index
-                iv["s"] = np.minimum(s[:, None] + np.arange(4), len(self._bt) - 1) + self._b0
+                iv["s"] = s + self._b0  # stencil starts (global sample index)
             for key, val in iv.items():
                 iv_parts.setdefault(key, []).append(val)
         q_new = prefix_product(self._bq[-1], np.concatenate(dq_parts))
@@ -624,14 +635,15 @@ class Strapdown:
             h = self._iv["h"][c0:c0 + n]
             kb = kb0 + c0
             if self._nav_force:
-                nodes = self._iv["s"][c0:c0 + n] - self._b0  # (n, 4) buffer indices of the nodes
-                lo, hi = int(nodes.min()), int(nodes.max()) + 1
+                s0 = self._iv["s"][c0:c0 + n] - self._b0  # stencil starts, buffer indices
+                last = len(self._bt) - 1
+                lo, hi = int(s0[0]), min(int(s0[-1]) + 4, last + 1)
                 # specific force in the navigation frame at the nodes: C_nb(t_j) f_b(t_j)
                 fn_all = Q.rotate(self._bq[lo:hi], self._bf[lo:hi])
-                if nodes[-1, 0] - nodes[0, 0] == n - 1 and np.all(nodes[:, 3] - nodes[:, 0] == 3):
-                    fn = _nodes(fn_all, nodes[:, 0] - lo, 4)
-                else:
-                    fn = [np.ascontiguousarray(fn_all[nodes[:, j] - lo].T) for j in range(4)]
+                if s0[-1] - s0[0] == n - 1 and s0[-1] + 3 <= last:
+                    fn = _nodes(fn_all, s0 - lo, 4)
+                else:  # record ends / short records: nodes past the end carry zero weight
+                    fn = [np.ascontiguousarray(fn_all[np.minimum(s0 + j, last) - lo].T) for j in range(4)]
                 Wv = np.ascontiguousarray(self._iv["W"][c0:c0 + n].T)
                 Uv = np.ascontiguousarray(self._iv["U"][c0:c0 + n].T)
                 dv_n = Wv[0] * fn[0]
