@@ -40,12 +40,15 @@ def att_deg(a, b):
 
 
 def best_of(fn, repeat):
-    best, out = float("inf"), None
+    """(best CPU seconds of this process, best wall seconds, result).  CPU time is the one-core
+    figure on a shared machine; wall time is reported beside it."""
+    cpu, wall, out = float("inf"), float("inf"), None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        c0, w0 = time.process_time(), time.perf_counter()
         out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
+        cpu = min(cpu, time.process_time() - c0)
+        wall = min(wall, time.perf_counter() - w0)
+    return cpu, wall, out
 
 
 def floor_section(lines):
@@ -69,11 +72,11 @@ def floor_section(lines):
     fm = mean_over_intervals(lambda tt: coning(tt)[2], t)
     e_inc = att_deg(S.integrate(samples(t, wm, fm), q[0], kind="increments").q_nb[-1], q[-1])
     lines += ["Classic coning, 1° half-angle, 1 Hz, 100 Hz samples, 60 s: attitude error at 60 s (deg).", "",
-              "| update | drift (deg) | vs seed |", "|---|---|---|",
+              "| update | drift (deg) | seed drift / this drift |", "|---|---|---|",
               f"| seed eqs. 13-17: rate held constant over the step (`integrate_seed`) | {e_seed:.3e} | 1 |",
-              f"| cubic increments, no coning term (`coning=False`) | {e_first:.3e} | {e_seed / e_first:.2f}x better |",
-              f"| cubic increments + coning term (`integrate`, default) | {e_ours:.3e} | {e_seed / e_ours:.0f}x better |",
-              f"| increment input (mean rates) + coning term (`kind=\"increments\"`) | {e_inc:.3e} | {e_seed / e_inc:.0f}x better |",
+              f"| cubic increments, no coning term (`coning=False`) | {e_first:.3e} | {e_seed / e_first:.2f} |",
+              f"| cubic increments + coning term (`integrate`, default) | {e_ours:.3e} | {e_seed / e_ours:.0f} |",
+              f"| increment input (mean rates) + coning term (`kind=\"increments\"`) | {e_inc:.3e} | {e_seed / e_inc:.0f} |",
               ""]
     # tumbling and spin
     lines += ["Closed-form motions, 100 Hz, 60 s: maximum error over the run.", "",
@@ -182,11 +185,14 @@ def speed_section(lines, n, repeat):
     rows = []
 
     def rate(label, m, fn, rep, computes):
-        sec, _ = best_of(fn, rep)
-        rows.append((label, m, m / sec, computes))
+        cpu, wall, _ = best_of(fn, rep)
+        rows.append((label, m, m / cpu, m / wall, computes))
 
-    rate("ours: `integrate` batch (default: cubic + coning + sculling)", n, lambda: S.integrate(imu, q0), repeat,
+    rate("ours: `integrate` batch (default: cubic + coning + sculling), uniform stamps", n, lambda: S.integrate(imu, q0), repeat,
          "attitude, velocity, position")
+    jit = imu.with_values(t_ns=imu.t_ns + rng.integers(-20_000, 20_001, n))  # ±20 µs stamp jitter
+    rate("ours: `integrate` batch, stamps jittered ±20 µs (per-interval geometry)", n, lambda: S.integrate(jit, q0),
+         repeat, "attitude, velocity, position")
     rate("ours: `integrate(coning=False)`", n, lambda: S.integrate(imu, q0, coning=False), repeat,
          "attitude, velocity, position")
     rate("ours: `integrate_seed` (vectorised seed update)", n, lambda: S.integrate_seed(imu, q0), repeat,
@@ -239,11 +245,12 @@ def speed_section(lines, n, repeat):
         lines.append("(imufusion not installed)")
     ours = rows[0][2]
     lines += [f"Input: {n:,} samples at 100 Hz of the tumbling motion + noise (slow peers on the first "
-              "m samples; rates in samples/s, best of the repeats for the batch rows).", "",
-              "| implementation | samples timed | samples/s | batch ours is faster by | computes |",
-              "|---|---|---|---|---|"]
-    for label, m, r, comp in rows:
-        lines.append(f"| {label} | {m:,} | {r:,.0f} | {ours / r:.1f}x | {comp} |")
+              "m samples).  samples/s from this process's CPU time (one core; numpy single-threaded "
+              "here), wall-clock beside it; best of the repeats for the batch rows.", "",
+              "| implementation | samples timed | samples/s (CPU) | samples/s (wall) | ours batch faster by | computes |",
+              "|---|---|---|---|---|---|"]
+    for label, m, r, rw, comp in rows:
+        lines.append(f"| {label} | {m:,} | {r:,.0f} | {rw:,.0f} | {ours / r:.1f}x | {comp} |")
     lines.append("")
 
 

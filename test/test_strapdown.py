@@ -139,9 +139,9 @@ def test_increment_input_with_coning_term_on_classic_coning():
 
 
 # -- incremental == batch -----------------------------------------------------------------------
-def _random_motion(n=3000, seed=1):
+def _random_motion(n=3000, seed=1, jitter=0.2):
     rng = np.random.default_rng(seed)
-    dt = 0.01 * (1.0 + rng.uniform(-0.2, 0.2, n - 1))
+    dt = 0.01 * (1.0 + rng.uniform(-jitter, jitter, n - 1))
     t = np.concatenate([[0.0], np.cumsum(dt)])
     q, om, f, _, _ = tumbling(t, speed=2.0)
     om = om + rng.normal(0, 0.01, om.shape)
@@ -149,10 +149,15 @@ def _random_motion(n=3000, seed=1):
     return samples(t, om, f), q[0]
 
 
-@pytest.mark.parametrize("kind,coning_on", [("rates", True), ("rates", False), ("increments", True),
-                                            ("increments", False)])
-def test_any_block_split_gives_the_batch_result(kind, coning_on):
-    imu, q0 = _random_motion()
+@pytest.mark.parametrize("kind,coning_on,jitter", [("rates", True, 0.2), ("rates", False, 0.2),
+                                                   ("increments", True, 0.2), ("increments", False, 0.2),
+                                                   ("rates", True, 0.0), ("increments", True, 0.0)])
+def test_any_block_split_gives_the_batch_result(kind, coning_on, jitter):
+    # jitter 0: uniform stamps take the scalar-geometry path in big chunks and mixed paths in
+    # small blocks; the results must still agree
+    imu, q0 = _random_motion(jitter=jitter)
+    if jitter == 0.0:
+        imu = imu.with_values(t_ns=np.arange(len(imu), dtype=np.int64) * 10_000_000)
     batch = integrate(imu, q0, kind=kind, coning=coning_on, v0_n=[1.0, 0, 0])
     rng = np.random.default_rng(7)
     cuts = np.sort(rng.choice(np.arange(1, len(imu)), size=400, replace=False))
@@ -288,3 +293,58 @@ def test_ideal_drop_final_attitude_position_and_terminal_velocity(params):
     assert angles.inclination_deg(tr.q_nb[-1]) == pytest.approx(truth["final_inclination_deg"], abs=1e-3)
     assert abs(angles.angle_diff_deg(angles.tilt_azimuth_deg(tr.q_nb[-1]), truth["final_azimuth_deg"])) < 1e-2
     assert abs(angles.angle_diff_deg(angles.heading_deg(tr.q_nb[-1]), truth["final_heading_deg"])) < 1e-3
+
+
+# -- zero-velocity smoother -------------------------------------------------------------------------
+def _noisy_drop(seed):
+    from subsea_imu_ros.core import simulate as sim
+    from subsea_imu_ros.core.sensor_model import preset
+
+    ses = sim.simulate_session("drop", preset("mems"), seed=seed)
+    imu, truth = ses.imu, ses.truth
+    hang = np.nonzero(imu.t_s < truth["release_time"] - 0.5)[0]
+    rest = np.nonzero(imu.t_s > truth["rest_start_time"] + 0.5)[0]
+    imu_c = imu.with_values(omega_b=imu.omega_b - imu.omega_b[rest].mean(axis=0))  # rest gyro bias
+    tr = integrate(imu_c, align(imu.f_b[hang].mean(axis=0), truth["initial_azimuth_deg"]))
+    return ses, tr, (int(hang[0]), int(hang[-1]) + 1), (int(rest[0]), int(rest[-1]) + 1)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_zero_velocity_smoother_reduces_final_position_error_on_noisy_drops(seed):
+    from subsea_imu_ros.core.strapdown import zero_velocity_smoother
+
+    ses, tr, hang, rest = _noisy_drop(seed)
+    p_true = np.array(ses.truth["final_position_m"])
+    sm = zero_velocity_smoother(tr, hang, rest)
+    raw_err = np.linalg.norm(tr.p_n[-1] - p_true)
+    sm_err = np.linalg.norm(sm.p_n[-1] - p_true)
+    assert raw_err > 10.0  # uncalibrated MEMS: the plain integration is far off
+    assert sm_err < 0.15 * raw_err
+    assert np.abs(sm.v_n[rest[0]:rest[1]]).max() < np.abs(tr.v_n[rest[0]:rest[1]]).max()
+    vt = ses.truth["terminal_velocity_mps"]
+    assert abs(np.linalg.norm(sm.v_n, axis=1).max() - vt) < abs(np.linalg.norm(tr.v_n, axis=1).max() - vt)
+
+
+def test_zero_velocity_smoother_levels_the_rest_attitude_and_keeps_heading():
+    from subsea_imu_ros.core.strapdown import zero_velocity_smoother
+
+    ses, tr, hang, rest = _noisy_drop(0)
+    f_rest_true = ses.truth_samples.f_b[rest[0]:rest[1]].mean(axis=0)  # an exact rest attitude
+    sm = zero_velocity_smoother(tr, hang, rest, rest_f_b_mean=f_rest_true)
+    incl = ses.truth["final_inclination_deg"]
+    assert abs(angles.inclination_deg(sm.q_nb[rest[0]]) - incl) < 1e-6
+    assert abs(angles.inclination_deg(tr.q_nb[rest[0]]) - incl) > 0.1
+    assert abs(angles.angle_diff_deg(angles.heading_deg(sm.q_nb[rest[0]]),
+                                     angles.heading_deg(tr.q_nb[rest[0]]))) < 1e-6
+    assert np.allclose(sm.q_nb[:hang[1]], tr.q_nb[:hang[1]])  # untouched before release
+
+
+def test_zero_velocity_smoother_rejects_bad_windows():
+    from subsea_imu_ros.core.strapdown import zero_velocity_smoother
+
+    imu, q0 = _random_motion(n=100)
+    tr = integrate(imu, q0)
+    with pytest.raises(DataError, match="windows"):
+        zero_velocity_smoother(tr, (50, 60), (10, 20))
+    with pytest.raises(DataError, match="windows"):
+        zero_velocity_smoother(tr, (0, 10), (90, 120))

@@ -49,6 +49,7 @@ import numpy as np
 
 from . import quaternion as Q
 from .angles import attitude_from_up_and_heading
+from .angles import heading_deg as angles_heading
 from .errors import DataError
 from .frames import NS_PER_S, STANDARD_GRAVITY_MPS2
 from .types import ImuSamples
@@ -62,6 +63,7 @@ __all__ = [
     "integrate",
     "integrate_seed",
     "prefix_product",
+    "zero_velocity_smoother",
 ]
 
 KINDS = ("rates", "increments")
@@ -71,7 +73,7 @@ _GL_X = np.array([0.5 - np.sqrt(15.0) / 10.0, 0.5, 0.5 + np.sqrt(15.0) / 10.0])
 _GL_W = np.array([5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0])
 
 # intervals processed per vectorised chunk (keeps the temporaries in cache)
-_CHUNK = 16384
+_CHUNK = 32768
 
 
 # ----------------------------------------------------------------------------------------------
@@ -258,7 +260,7 @@ def _integral(coef: list[np.ndarray], h: np.ndarray) -> np.ndarray:
 def _coning(A: list[np.ndarray], hp: list[np.ndarray]) -> np.ndarray:
     """Coning term 1/2 ∫_0^h theta(tau) × omega(tau) dtau, exact for omega = sum_i A_i tau^i,
     theta = ∫_0^tau omega:  1/2 sum_{i<j} A_i × A_j h^(i+j+2) (j - i) / ((i+1)(j+1)(i+j+2)).
-    ``hp`` = powers of h (from _powers, up to 2 len(A)); returns (3, n)."""
+    ``hp`` = powers of h (from _powers, up to 2 len(A)); returns (3, n), or 0.0 for len(A) < 2."""
     out = None
     for i in range(len(A) - 1):
         acc = None
@@ -268,7 +270,7 @@ def _coning(A: list[np.ndarray], hp: list[np.ndarray]) -> np.ndarray:
             acc = term if acc is None else acc + term
         c = _cross(A[i], acc)
         out = c if out is None else out + c
-    return np.zeros((3, len(hp[0]))) if out is None else out
+    return 0.0 if out is None else out  # a constant rate (one coefficient) cones nothing
 
 
 def _nodes(buf: np.ndarray, s: np.ndarray, m: int) -> list[np.ndarray]:
@@ -291,7 +293,14 @@ def _intervals(t_ns, w, f, k, s, m, kind, coning, nav_force):
     b(t_k), and with coning ds_b (n, 3), its position counterpart ∫ (h - tau) C_bk_b f_b dtau.
     """
     n = len(k)
-    if n and s[-1] - s[0] == n - 1 and k[-1] - k[0] == n - 1:  # consecutive: slices, no gathers
+    consecutive = bool(n) and s[-1] - s[0] == n - 1 and k[-1] - k[0] == n - 1
+    if consecutive and np.all(np.diff(t_ns[s[0]:s[-1] + m]) == t_ns[s[0] + 1] - t_ns[s[0]]):
+        # uniform stamps over the chunk: one stencil geometry, so the node times, weights and
+        # basis are scalars (the same arithmetic as below, on one element instead of n)
+        k0, s0 = int(k[0]), int(s[0])
+        h = float(t_ns[k0 + 1] - t_ns[k0]) * (1.0 / NS_PER_S)
+        x = [float(t_ns[s0 + j] - t_ns[k0]) * (1.0 / NS_PER_S) for j in range(m)]
+    elif consecutive:  # slices, no gathers
         tk = t_ns[k[0]:k[0] + n]
         h = (t_ns[k[0] + 1:k[0] + 1 + n] - tk).astype(np.float64) * (1.0 / NS_PER_S)
         x = [(t_ns[s[0] + j:s[0] + j + n] - tk).astype(np.float64) * (1.0 / NS_PER_S) for j in range(m)]
@@ -301,7 +310,7 @@ def _intervals(t_ns, w, f, k, s, m, kind, coning, nav_force):
         x = [(t_ns[s + j] - tk).astype(np.float64) * (1.0 / NS_PER_S) for j in range(m)]  # exact ns
     M = _basis(x)
     hp = _powers(h, 2 * m)
-    out: dict[str, np.ndarray] = {"h": h}
+    out: dict[str, np.ndarray] = {"h": np.broadcast_to(h, (n,))}
     if kind == "rates":
         wn = _nodes(w, s, m)
         A = _combine(M, wn)  # omega_b(tau) coefficients, (3, n) each
@@ -333,8 +342,8 @@ def _intervals(t_ns, w, f, k, s, m, kind, coning, nav_force):
     if nav_force:
         Uv = _weights(M, hp, 2)
         pad = [np.zeros_like(h)] * (4 - m)
-        out["W"] = np.stack(Wq + pad, axis=1)
-        out["U"] = np.stack(Uv + pad, axis=1)
+        out["W"] = np.broadcast_to(np.stack(Wq + pad, axis=-1), (n, 4))
+        out["U"] = np.broadcast_to(np.stack(Uv + pad, axis=-1), (n, 4))
         return out
     if kind == "rates":  # (and not coning: the nav-force path handles rates with coning)
         fn_ = _nodes(f, s, m)
@@ -348,8 +357,8 @@ def _intervals(t_ns, w, f, k, s, m, kind, coning, nav_force):
     # ∫ (h - tau) exp(sigma(tau)) f_b(tau) dtau by 3-point Gauss-Legendre; sigma(tau) is the
     # rotation vector with its coning term, so the rotation compensation (1/2 dtheta × dv), the
     # sculling term 1/2 ∫ (theta × f + v × omega) and the higher orders are all included.
-    dv_b = np.zeros((3, len(h)))
-    ds_b = np.zeros((3, len(h)))
+    dv_b = np.zeros((3, n))
+    ds_b = np.zeros((3, n))
     for xg, wg in zip(_GL_X, _GL_W, strict=True):
         tau = h * xg
         sig_g = _integral(A, tau) + _coning(A, _powers(tau, 2 * len(A)))
@@ -718,3 +727,57 @@ def integrate_seed(imu: ImuSamples, q0_nb, *, v0_n=None, p0_n=None,
     dp = 0.5 * (v_all[:-1] + v_all[1:]) * h[:, None]
     p_all = p0[None] + np.concatenate([np.zeros((1, 3)), np.cumsum(dp, axis=0)])
     return Trajectory(t.copy(), q_all, v_all, p_all)
+
+
+def zero_velocity_smoother(traj: Trajectory, hang: tuple[int, int], rest: tuple[int, int],
+                           rest_f_b_mean=None) -> Trajectory:
+    """Fixed-interval correction of a strapdown trajectory with two zero-velocity windows (beyond
+    the seed): the hang before release and the rest after impact, where the true velocity is 0.
+
+    ``hang`` and ``rest`` are sample-index ranges ``[i0, i1)`` into ``traj``, hang before rest.
+    Error model: the velocity error is bias-like, i.e. linear in time within each window and
+    linear in time across the fall between them (what a constant accelerometer bias or a small
+    constant tilt error produces).  So ``dv(t)`` is a straight-line fit (per ENU axis) to the
+    velocity in each window, joined by the straight line from its value at the end of the hang
+    to its value at the start of the rest; ``v_n - dv`` is returned, and the position is corrected
+    by the trapezoidal integral of ``dv`` from the first sample (so ``p_n[0]`` is unchanged).
+
+    With ``rest_f_b_mean`` (3,), the mean specific force over the rest window, the attitude is
+    corrected too: the levelled rest attitude (roll/pitch from gravity, the strapdown's own heading
+    kept) differs from the strapdown attitude at the rest start by a small rotation ``phi`` (nav
+    frame); ``exp(a(t) phi) ⊗ q_nb(t)`` with ``a`` ramping linearly from 0 at the end of the hang to
+    1 at the start of the rest (a gyro-bias-like drift) is returned.  Heading is not observable.
+    DataError for windows that are empty, overlap or lie outside the trajectory.
+    """
+    n = len(traj)
+    (h0, h1), (r0, r1) = (int(hang[0]), int(hang[1])), (int(rest[0]), int(rest[1]))
+    if not (0 <= h0 < h1 <= r0 < r1 <= n) or h1 - h0 < 2 or r1 - r0 < 2:
+        raise DataError(f"zero-velocity windows must be ordered, of >= 2 samples and inside the "
+                        f"trajectory of {n} samples: hang {hang}, rest {rest}")
+    t = (traj.t_ns - traj.t_ns[0]) / NS_PER_S
+
+    def line(i0, i1):
+        tt, vv = t[i0:i1], traj.v_n[i0:i1]
+        A = np.column_stack([np.ones_like(tt), tt - tt.mean()])
+        coef, *_ = np.linalg.lstsq(A, vv, rcond=None)
+        return lambda x: coef[0] + np.multiply.outer(x - tt.mean(), coef[1])
+
+    fit_h, fit_r = line(h0, h1), line(r0, r1)
+    ta, tb = t[h1 - 1], t[r0]
+    dv = np.empty_like(traj.v_n)
+    before, after = t <= ta, t >= tb
+    mid = ~(before | after)
+    dv[before] = fit_h(t[before])
+    dv[after] = fit_r(t[after])
+    a = (t[mid] - ta) / (tb - ta)
+    dv[mid] = fit_h(np.array([ta]))[0] + np.multiply.outer(a, fit_r(np.array([tb]))[0] - fit_h(np.array([ta]))[0])
+    dt = np.diff(t)[:, None]
+    dp = np.concatenate([np.zeros((1, 3)), np.cumsum(0.5 * (dv[1:] + dv[:-1]) * dt, axis=0)])
+    q = traj.q_nb
+    if rest_f_b_mean is not None:
+        q_rest = traj.q_nb[r0]
+        q_lev = align(rest_f_b_mean, float(angles_heading(q_rest)))
+        phi = Q.to_rotvec(Q.multiply(q_lev, Q.conjugate(q_rest)))
+        ramp = np.clip((t - ta) / (tb - ta), 0.0, 1.0)
+        q = Q.normalize(Q.multiply(Q.from_rotvec(np.multiply.outer(ramp, phi)), traj.q_nb))
+    return Trajectory(traj.t_ns.copy(), q, traj.v_n - dv, traj.p_n - dp)
