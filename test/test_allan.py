@@ -9,6 +9,7 @@ from noise_fixtures import colored_noise
 from subsea_imu_ros.core.allan import (
     AllanAccumulator,
     allan_deviation,
+    fill_dropped_samples,
     imu_allan,
     noise_terms,
     tau_m_list,
@@ -127,12 +128,26 @@ def test_conventional_units_of_noise_terms():
     assert acc.units["bias_instability_conv"] == "mg" and gyro.units["random_walk_conv"] == "deg/sqrt(h)"
 
 
-def test_imu_allan_uses_header_stamps_and_refuses_gaps():
+def test_imu_allan_uses_header_stamps_fills_dropped_samples_and_refuses_gaps():
     rng = np.random.default_rng(0)
     t_ns = np.arange(5000, dtype=np.int64) * 10_000_000
     imu = ImuSamples(t_ns, rng.standard_normal((5000, 3)) * 1e-3, rng.standard_normal((5000, 3)) * 1e-2)
-    res, terms = imu_allan(imu)
-    assert res.rate_hz == pytest.approx(100.0) and len(terms) == 6
+    res, terms, filled = imu_allan(imu)
+    assert res.rate_hz == pytest.approx(100.0) and len(terms) == 6 and filled == 0
+    dropped = imu[np.r_[0:1000, 1001:3000, 3003:5000]]  # 1 and 3 samples lost
+    res_d, _, filled = imu_allan(dropped)
+    assert filled == 4 and res_d.n_samples == 5000
+    np.testing.assert_allclose(res_d.adev, res.adev, rtol=0.05)
     gappy = imu[np.r_[0:2000, 2100:5000]]
-    with pytest.raises(DataError, match="gaps"):
+    with pytest.raises(DataError, match="gap of 1.010 s"):
         imu_allan(gappy)
+
+
+def test_fill_dropped_samples_interpolates_linearly():
+    t = np.array([0, 10, 40, 50]) * 1_000_000
+    y = np.array([[0.0], [1.0], [4.0], [5.0]])
+    out, n = fill_dropped_samples(t, y, 10_000_000)
+    assert n == 2
+    np.testing.assert_allclose(out[:, 0], [0, 1, 2, 3, 4, 5])
+    with pytest.raises(DataError, match="do not increase"):
+        fill_dropped_samples(t[::-1], y, 10_000_000)

@@ -132,3 +132,7 @@ def test_allan_usage_and_data_errors(static_bag, tmp_path, capsys):
     write_imu_bag(gappy, imu[np.r_[0:2000, 2300:5000]])
     assert main(["allan", str(gappy)]) == 1
     assert "gap of 3.010 s" in capsys.readouterr().err
+    dropped = tmp_path / "dropped"
+    write_imu_bag(dropped, imu[np.r_[0:2000, 2002:5000]])  # two samples lost
+    assert main(["allan", str(dropped), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["filled_samples"] == 2

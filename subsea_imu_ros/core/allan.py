@@ -26,7 +26,11 @@ the edf, so noisy long-tau points count less):
 * ``N`` white noise density = angle random walk (gyro: rad/s/sqrt(Hz) = rad/sqrt(s); reported also
   in deg/sqrt(h)) or velocity random walk (accel: m/s^2/sqrt(Hz) = m/s/sqrt(s); also m/s/sqrt(h));
 * ``B`` bias instability (flicker floor, IEEE: ``sigma_min = 0.664 B``; rad/s -> deg/h, m/s^2 -> mg);
-* ``K`` rate random walk (rad/s/sqrt(s) -> deg/h/sqrt(h); m/s^2/sqrt(s) -> m/s/h/sqrt(h)).
+* ``K`` rate random walk (rad/s/sqrt(s) -> deg/h/sqrt(h); m/s^2/sqrt(s) -> m/s/h/sqrt(h));
+* and, as a second description of the same curve, white noise + a first-order Gauss-Markov bias
+  (std ``gm_sigma``, correlation time ``gm_tau_s``; grid over the time, NNLS for the amplitudes),
+  the form simulators and Kalman filters take.  ``B`` (flicker) and ``gm_sigma`` are different
+  parameterisations: a GM bias of std s shows an Allan bump of at most 0.618 s, not a flat floor.
 
 Only tau up to an eighth of the record length enter the fit (longer tau rest on a few
 independent differences).  Also reported: the curve minimum and its tau.  Long records: :class:`AllanAccumulator` takes
@@ -55,7 +59,9 @@ __all__ = [
     "NoiseTerms",
     "noise_terms",
     "imu_allan",
+    "fill_dropped_samples",
     "FLICKER_FLOOR",
+    "gauss_markov_avar",
 ]
 
 FLICKER_FLOOR = math.sqrt(2.0 * math.log(2.0) / math.pi)  # 0.6643: sigma_min = 0.664 B
@@ -298,6 +304,9 @@ class NoiseTerms:
     adev_min, tau_min_s : lowest point of the curve and its tau.
     random_walk_conv : ARW deg/sqrt(h) or VRW m/s/sqrt(h).  bias_instability_conv : deg/h or mg.
     rate_random_walk_conv : deg/h/sqrt(h) or m/s/h/sqrt(h).
+    gm_sigma, gm_tau_s : the same curve described as white noise + a first-order Gauss-Markov bias
+    (steady-state std, rad/s or m/s^2, and correlation time, s) -- the form simulators and Kalman
+    filters use; 0 when the curve shows no such bump.  gm_sigma_conv : deg/h or mg.
     """
 
     kind: str
@@ -309,16 +318,21 @@ class NoiseTerms:
     random_walk_conv: float
     bias_instability_conv: float
     rate_random_walk_conv: float
+    gm_sigma: float = 0.0
+    gm_tau_s: float = 0.0
+    gm_sigma_conv: float = 0.0
 
     @property
     def units(self) -> dict[str, str]:
         if self.kind == "gyro":
             return {"white_density": "rad/s/sqrt(Hz)", "bias_instability": "rad/s",
                     "rate_random_walk": "rad/s/sqrt(s)", "random_walk_conv": "deg/sqrt(h)",
-                    "bias_instability_conv": "deg/h", "rate_random_walk_conv": "deg/h/sqrt(h)"}
+                    "bias_instability_conv": "deg/h", "rate_random_walk_conv": "deg/h/sqrt(h)",
+                    "gm_sigma": "rad/s", "gm_tau_s": "s", "gm_sigma_conv": "deg/h"}
         return {"white_density": "m/s^2/sqrt(Hz)", "bias_instability": "m/s^2",
                 "rate_random_walk": "m/s^2/sqrt(s)", "random_walk_conv": "m/s/sqrt(h)",
-                "bias_instability_conv": "mg", "rate_random_walk_conv": "m/s/h/sqrt(h)"}
+                "bias_instability_conv": "mg", "rate_random_walk_conv": "m/s/h/sqrt(h)",
+                "gm_sigma": "m/s^2", "gm_tau_s": "s", "gm_sigma_conv": "mg"}
 
 
 def _fit_axis(tau, avar, edf):
@@ -329,6 +343,35 @@ def _fit_axis(tau, avar, edf):
     w = np.sqrt(np.maximum(edf, 1.0) / 2.0) / np.maximum(avar, np.finfo(float).tiny)
     coef, _ = nnls(A * w[:, None], avar * w)
     return coef
+
+
+def gauss_markov_avar(tau, sigma2: float, t_c: float):
+    """Allan variance of a first-order Gauss-Markov rate of variance sigma2 and correlation time t_c:
+    ``sigma2 (T/tau)^2 (2 tau/T - 3 + 4 exp(-tau/T) - exp(-2 tau/T))`` (-> 2/3 sigma2 tau/T for
+    tau << T, a rate random walk; -> 2 sigma2 T / tau for tau >> T, white noise; peak 0.618 sigma
+    near tau = 1.89 T)."""
+    x = np.asarray(tau, dtype=np.float64) / t_c
+    small = x < 1e-3
+    br = np.where(small, (2.0 / 3.0) * x**3 - 0.5 * x**4, 2 * x - 3 + 4 * np.exp(-x) - np.exp(-2 * x))
+    return sigma2 * br / np.maximum(x, 1e-300) ** 2
+
+
+def _fit_gauss_markov(tau, avar, edf):
+    """Weighted NNLS of avar = N^2/tau + sigma^2 g(tau; T) over a log grid of T; best (sigma, T)."""
+    from scipy.optimize import nnls
+
+    if len(tau) < 4:
+        return 0.0, 0.0
+    w = np.sqrt(np.maximum(edf, 1.0) / 2.0) / np.maximum(avar, np.finfo(float).tiny)
+    best = (np.inf, 0.0, 0.0)
+    # correlation times beyond a third of the longest tau fitted are not resolved (the bump would
+    # lie outside the curve: sigma and T then trade off along sigma^2 / T = const)
+    for t_c in np.logspace(np.log10(tau[0] * 2.0), np.log10(tau[-1] / 3.0), 60):
+        A = np.column_stack([1.0 / tau, gauss_markov_avar(tau, 1.0, t_c)])
+        coef, rnorm = nnls(A * w[:, None], avar * w)
+        if rnorm < best[0]:
+            best = (rnorm, math.sqrt(coef[1]), float(t_c))
+    return (best[1], best[2]) if best[1] > 0 else (0.0, 0.0)
 
 
 def noise_terms(res: AllanResult, kinds) -> list[NoiseTerms]:
@@ -349,10 +392,11 @@ def noise_terms(res: AllanResult, kinds) -> list[NoiseTerms]:
             raise DataError(f"noise kind must be 'gyro' or 'accel', got {kind!r}")
         use = res.m <= max(res.n_samples // MAX_TAU_FRACTION, 1)
         if not np.any(use):
-            nd = bi = rrw = amin = tmin = 0.0
+            nd = bi = rrw = amin = tmin = gms = gmt = 0.0
         else:
             tau, adev = res.tau_s[use], res.adev[use, a]
             c = _fit_axis(tau, adev**2, res.edf[use])
+            gms, gmt = _fit_gauss_markov(tau, adev**2, res.edf[use])
             nd = math.sqrt(c[0])
             bi = math.sqrt(c[1]) / FLICKER_FLOOR
             rrw = math.sqrt(c[2])
@@ -360,30 +404,62 @@ def noise_terms(res: AllanResult, kinds) -> list[NoiseTerms]:
             amin, tmin = float(adev[i]), float(tau[i])
         if kind == "gyro":
             conv = (nd / DEG * 60.0, bi / DEG * 3600.0, rrw / DEG * 3600.0 * 60.0)
+            gmc = gms / DEG * 3600.0
         else:
             conv = (nd * 60.0, bi / STANDARD_GRAVITY_MPS2 * 1e3, rrw * 3600.0 * 60.0)
-        out.append(NoiseTerms(kind, nd, bi, rrw, amin, tmin, *conv))
+            gmc = gms / STANDARD_GRAVITY_MPS2 * 1e3
+        out.append(NoiseTerms(kind, nd, bi, rrw, amin, tmin, *conv, gm_sigma=gms, gm_tau_s=gmt, gm_sigma_conv=gmc))
     return out
 
 
 IMU_AXES = ("gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z")
+MAX_FILL = 10  # dropped samples in a row that fill_dropped_samples interpolates
 
 
-def imu_allan(imu, taus="octave", *, n_dense: int = 100) -> tuple[AllanResult, list[NoiseTerms]]:
+def fill_dropped_samples(t_ns: np.ndarray, y: np.ndarray, period_ns: float, *, max_fill: int = MAX_FILL):
+    """Make a record uniform for Allan analysis: re-insert dropped samples by linear interpolation.
+
+    t_ns (n,) stamps; y (n, a); period_ns the nominal sample period.  A spacing of k periods
+    (rounded) means k - 1 lost samples; up to ``max_fill`` in a row are interpolated (a few lost
+    samples in an hour change the Allan deviation far below its confidence interval), longer gaps
+    and non-increasing stamps raise DataError (the record cannot be treated as uniform).  Stamp
+    jitter within a period is ignored, as in every Allan tool.  Returns ``(y_uniform, n_filled)``.
+    """
+    t = np.asarray(t_ns, dtype=np.int64)
+    y = np.asarray(y, dtype=np.float64)
+    if len(t) < 2:
+        return y, 0
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        raise DataError("IMU stamps do not increase (Allan deviation needs a uniform record)")
+    k = np.rint(dt / period_ns).astype(np.int64)
+    if np.any(k < 1):
+        raise DataError("IMU stamps closer than half a sample period (duplicated samples?)")
+    if np.any(k - 1 > max_fill):
+        i = int(np.argmax(k - 1 > max_fill))
+        raise DataError(f"gap of {dt[i] / 1e9:.3f} s in the record at stamp {t[i + 1] / 1e9:.3f} s "
+                        f"(more than {max_fill} lost samples; Allan deviation needs a uniform record)")
+    if np.all(k == 1):
+        return y, 0
+    pos = np.r_[0, np.cumsum(k)]  # sample index of each kept sample on the uniform grid
+    grid = np.arange(pos[-1] + 1)
+    out = np.column_stack([np.interp(grid, pos, y[:, a]) for a in range(y.shape[1])])
+    return out, int(pos[-1] + 1 - len(t))
+
+
+def imu_allan(imu, taus="octave", *, n_dense: int = 100, max_fill: int = MAX_FILL):
     """Allan deviation and noise terms of the six axes of an ``ImuSamples`` (omega_b then f_b).
 
-    The rate is the median of the header-stamp spacing; gaps larger than 1.5 tau0 are refused
-    (Allan deviation needs uniform sampling).
+    The rate is the median of the header-stamp spacing; dropped samples are re-inserted by
+    :func:`fill_dropped_samples` (up to ``max_fill`` in a row; longer gaps are refused).
+    Returns ``(AllanResult, [NoiseTerms] * 6, n_filled)``.
     """
     if len(imu) < 3:
         raise DataError(f"Allan deviation needs at least 3 samples, got {len(imu)}")
     dt = np.diff(imu.t_ns)
     med = float(np.median(dt))
-    if med <= 0 or np.any(dt <= 0):
+    if med <= 0:
         raise DataError("IMU stamps are not strictly increasing")
-    if np.any(dt > 1.5 * med):
-        raise DataError(f"IMU record has {int(np.sum(dt > 1.5 * med))} gaps longer than 1.5 sample periods")
-    rate = 1e9 / med
-    y = np.hstack([imu.omega_b, imu.f_b])
-    res = allan_deviation(y, rate, taus, n_dense=n_dense, axes=IMU_AXES)
-    return res, noise_terms(res, ["gyro"] * 3 + ["accel"] * 3)
+    y, filled = fill_dropped_samples(imu.t_ns, np.hstack([imu.omega_b, imu.f_b]), med, max_fill=max_fill)
+    res = allan_deviation(y, 1e9 / med, taus, n_dense=n_dense, axes=IMU_AXES)
+    return res, noise_terms(res, ["gyro"] * 3 + ["accel"] * 3), filled
