@@ -63,32 +63,35 @@ def make_session(spec: dict):
                             bench=spec.get("bench"), unit_seed=spec.get("unit_seed"))
 
 
-def command_line(spec: dict) -> str:
-    """The equivalent ``subsea-imu simulate`` call (documentation; make_bags.py is the source)."""
-    parts = ["subsea-imu simulate", spec["kind"].replace("_", "-"), f"--preset {spec['preset']}",
-             f"--seed {spec['seed']}"]
+_DROP_OPTS = {"terminal_velocity_mps": "--terminal-velocity", "final_inclination_deg": "--final-inclination",
+              "final_azimuth_deg": "--final-azimuth", "final_heading_deg": "--final-heading",
+              "initial_azimuth_deg": "--initial-azimuth", "spin_rate_dps": "--spin-rate", "hang_s": "--hang",
+              "fall_time_s": "--fall-time", "penetration_s": "--penetration", "rest_s": "--rest",
+              "density_ratio": "--density-ratio", "nutation_amplitude_deg": "--nutation",
+              "sway_amplitude_deg": "--sway", "gravity_mps2": "--gravity", "rate_hz": "--rate"}
+_BENCH_OPTS = {"acq_s": "--acq", "n_acq": "--n-acq", "move_s": "--move", "gap_s": "--gap", "lead_s": "--lead",
+               "spin_up_s": "--spin-up", "tilt_angles_deg": "--angles", "rates_dps": "--rates",
+               "sweep_temperatures_c": "--temperatures", "rate_hz": "--rate", "gravity_mps2": "--gravity"}
+
+
+_ALWAYS = ("terminal_velocity_mps", "final_inclination_deg", "final_azimuth_deg", "initial_azimuth_deg")
+
+
+def command_line(spec: dict) -> list[str]:
+    """The ``subsea-imu simulate`` arguments that make the same bag (tested to be bit-identical)."""
+    args = ["simulate", spec["kind"].replace("_", "-"), "--preset", spec["preset"], "--seed", str(spec["seed"])]
     if spec.get("unit_seed") is not None:
-        parts.append(f"--unit-seed {spec['unit_seed']}")
-    if spec["kind"] == "drop":
-        d: DropParams = spec["drop"]
-        parts += [f"--terminal-velocity {d.terminal_velocity_mps:g}", f"--final-inclination {d.final_inclination_deg:g}",
-                  f"--final-azimuth {d.final_azimuth_deg:g}", f"--initial-azimuth {d.initial_azimuth_deg:g}",
-                  f"--spin-rate {d.spin_rate_dps:g}", f"--hang {d.hang_s:g}", f"--fall-time {d.fall_time_s:g}",
-                  f"--rest {d.rest_s:g}"]
-        if d.density_ratio != DropParams().density_ratio:
-            parts.append(f"--density-ratio {d.density_ratio:g}")
-    else:
-        b: BenchParams = spec["bench"]
-        parts += [f"--acq {b.acq_s:g}", f"--n-acq {b.n_acq}"]
-        if b.kind == "tilt":
-            parts.append("--angles " + ",".join(f"{a:g}" for a in b.tilt_angles_deg))
-        if b.kind == "rate_table":
-            parts.append("--rates " + ",".join(f"{r:g}" for r in b.rates_dps))
-        parts.append("(+ move/gap/spin-up 1.5/0.5/1.5 s, see make_bags.py)")
+        args += ["--unit-seed", str(spec["unit_seed"])]
+    params, default, opts = ((spec["drop"], DropParams(), _DROP_OPTS) if spec["kind"] == "drop"
+                             else (spec["bench"], BenchParams(kind=spec["kind"]), _BENCH_OPTS))
+    for field, opt in opts.items():
+        value = getattr(params, field)
+        if value != getattr(default, field) or field in _ALWAYS:
+            text = ",".join(f"{v:g}" for v in value) if isinstance(value, tuple) else f"{value:g}"
+            args += [f"{opt}={text}" if text.startswith("-") else opt, *([] if text.startswith("-") else [text])]
     if spec.get("odometry_rate_hz") is not None:
-        parts.append(f"--odometry-rate {spec['odometry_rate_hz']:g}")
-    parts.append(f"-o bags/{spec['name']}")
-    return " ".join(parts)
+        args += ["--odometry-rate", f"{spec['odometry_rate_hz']:g}"]
+    return [*args, "-o", f"bags/{spec['name']}"]
 
 
 def write_readme(out: Path) -> None:
@@ -125,7 +128,8 @@ def write_readme(out: Path) -> None:
         "|---|---|---|---|---|---|",
     ]
     how = ["", "## How each was made", "",
-           "`make_bags.py` is the source of truth; the equivalent command lines are:", ""]
+           "`make_bags.py` is the source of truth; these command lines make bit-identical samples",
+           "(tested):", ""]
     for spec in BAGS:
         bag = out / spec["name"]
         truth = read_truth(bag)
@@ -143,7 +147,7 @@ def write_readme(out: Path) -> None:
         else:
             bench_lines.append(f"| {spec['name']} | {spec['preset']}, {spec['seed']} | {truth['segments']} | "
                                f"{truth['duration_s']:.1f} | {n} | {spec['note']} |")
-        how.append(f"- `{spec['name']}` ({spec['note']}): `{command_line(spec)}`")
+        how.append(f"- `{spec['name']}` ({spec['note']}): `subsea-imu {' '.join(command_line(spec))}`")
     text = "\n".join(lines + bench_lines + how) + "\n"
     (out / "README.md").write_text(text)
 

@@ -129,3 +129,16 @@ def test_ideal_drop_bag_through_the_product_strapdown_matches_its_truth():
     n = min(len(traj.q_nb), len(odo.q_nb))
     assert np.degrees(Q.angle_between(traj.q_nb[:n], odo.q_nb[:n])).max() < 1e-5
     assert np.linalg.norm(traj.p_n[-1] - truth["final_position_m"]) < 1e-3
+
+
+@pytest.mark.parametrize("name", ["drop_exp1_mems", "rate_table_mems"])
+def test_readme_command_lines_make_bit_identical_bags(tmp_path, name):
+    from subsea_imu_ros.cli import main
+
+    args = make_bags.command_line(SPECS[name])
+    assert f"subsea-imu {' '.join(args)}" in (BAGS / "README.md").read_text()
+    out = tmp_path / name
+    assert main([*args[:-1], str(out), "--quiet"]) == 0
+    a, b = bagio.read_imu(out), bagio.read_imu(BAGS / name)
+    assert np.array_equal(a.t_ns, b.t_ns) and np.array_equal(a.f_b, b.f_b) and np.array_equal(a.omega_b, b.omega_b)
+    assert read_truth(out) == read_truth(BAGS / name)

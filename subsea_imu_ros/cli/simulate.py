@@ -48,6 +48,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "temperature_sweep: plateau and ramp length (settling: a quarter of it); other bench kinds: length of one acquisition")
     p.add_argument("--rate", type=float, metavar="HZ", help="IMU sample rate (default 100)")
     p.add_argument("--format", dest="storage", choices=("mcap", "sqlite3"), default="mcap")
+    p.add_argument("--no-compress", action="store_true",
+                   help="write plain mcap chunks (default: zstd chunk compression, ~10x smaller; sqlite3 is never compressed)")
     p.add_argument("--odometry-rate", type=float, metavar="HZ",
                    help="ground-truth odometry rate (default: every IMU sample; 0 = none)")
     d = p.add_argument_group("drop parameters (see core/simulate.py DropParams)")
@@ -71,6 +73,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     b.add_argument("--angles", type=_floats, metavar="DEG,...", help="tilt angles (default 0,15,...,90)")
     b.add_argument("--rates", type=_floats, metavar="DPS,...", help="table rates (default ±10,±50,±100)")
     b.add_argument("--temperatures", type=_floats, metavar="C,...", help="chamber plateaus (default 25,5,45,25)")
+    b.add_argument("--move", type=float, metavar="S", help="duration of each repositioning move (default 2)")
+    b.add_argument("--gap", type=float, metavar="S", help="pause between moves and acquisitions (default 0.5)")
+    b.add_argument("--lead", type=float, metavar="S", help="static time at the start and end (default 2)")
+    b.add_argument("--spin-up", type=float, metavar="S", help="rate-table spin-up/down time (default 2)")
     b.add_argument("--hysteresis", action="store_true",
                    help="temperature hysteresis in the sensor (gyro 0.02 deg/s, accel 1 mg amplitude)")
     o = p.add_argument_group("output")
@@ -98,7 +104,8 @@ def _build(args):
                  "final_azimuth_deg": args.final_azimuth, "final_heading_deg": args.final_heading,
                  "nutation_amplitude_deg": args.nutation, "sway_amplitude_deg": args.sway,
                  "gravity_mps2": args.gravity, "rate_hz": args.rate}
-    bench_opts = {"acq_s": args.acq, "n_acq": args.n_acq, "tilt_angles_deg": args.angles,
+    bench_opts = {"acq_s": args.acq, "n_acq": args.n_acq, "move_s": args.move, "gap_s": args.gap,
+                  "lead_s": args.lead, "spin_up_s": args.spin_up, "tilt_angles_deg": args.angles,
                   "rates_dps": args.rates, "sweep_temperatures_c": args.temperatures, "rate_hz": args.rate,
                   "gravity_mps2": args.gravity}
     if args.kind == "drop":
@@ -146,7 +153,8 @@ def run(args: argparse.Namespace) -> int:
         bar.update(1)
     total = message_count(session, args.odometry_rate)
     with progress_bar(total, f"write {out.name}", enabled=show, unit=" msg") as bar:
-        write_session(session, out, storage=args.storage, progress=bar, odometry_rate_hz=args.odometry_rate)
+        write_session(session, out, storage=args.storage, progress=bar, odometry_rate_hz=args.odometry_rate,
+                      compress=args.storage == "mcap" and not args.no_compress)
     truth = {k: v for k, v in session.truth.items() if k != "params"}
     if args.json:
         json.dump({"bag": str(out), "samples": len(session.imu), **truth}, sys.stdout, indent=1)

@@ -258,13 +258,10 @@ class SensorRealization:
         if spec.bias_instability > 0:
             tau = spec.bias_correlation_time_s
             e = rng_d.normal(size=(n, 3))
-            d = np.empty((n, 3))
-            d[0] = spec.bias_instability * e[0]
             phi = np.exp(-dt / tau)
             q = spec.bias_instability * np.sqrt(1.0 - phi * phi)
-            for k in range(1, n):
-                d[k] = phi[k - 1] * d[k - 1] + q[k - 1] * e[k]
-            drift += d
+            u = np.concatenate([spec.bias_instability * e[:1], q[:, None] * e[1:]])
+            drift += _first_order_recursion(phi, u)
         if spec.random_walk > 0:
             e = rng_d.normal(size=(n, 3))
             steps = spec.random_walk * np.sqrt(dt)[:, None] * e[1:]
@@ -354,6 +351,29 @@ class SensorRealization:
         out["temperature_resolution_c"] = m.temperature_resolution_c
         out.update(self.stats)
         return out
+
+
+def _first_order_recursion(phi: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """d[0] = u[0], d[k] = phi[k-1] d[k-1] + u[k] for (n, 3) u and (n-1,) phi, vectorised in chunks.
+
+    Inside a chunk ``d[j] = P_j (d_start + sum_{i<=j} u_i / P_i)`` with ``P`` the running product
+    of phi; chunks are short enough that ``P`` stays above e^-20 (no loss of precision)."""
+    n = u.shape[0]
+    d = np.empty_like(u)
+    d[0] = u[0]
+    if n == 1:
+        return d
+    log_phi = np.log(phi)
+    worst = max(float(-log_phi.min()), 1e-300)
+    size = int(min(4096, max(1, 20.0 // worst)))
+    k = 1
+    while k < n:
+        j = min(n, k + size)
+        logP = np.cumsum(log_phi[k - 1:j - 1])
+        P = np.exp(logP)[:, None]
+        d[k:j] = P * (d[k - 1] + np.cumsum(u[k:j] / P, axis=0))
+        k = j
+    return d
 
 
 def _hysteresis_memory(temp_c: np.ndarray, width_c: float) -> np.ndarray:
