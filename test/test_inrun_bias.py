@@ -81,3 +81,28 @@ def test_bad_windows_raise_data_error():
     with pytest.raises(DataError, match=r"\(\d+, 4\)"):
         estimate_inrun_biases(imu, rest_window=(2000, 2300), hang_window=(0, 200),
                               propagate=lambda s: np.zeros((3, 4)))
+
+
+def test_vertical_hang_prior_decides_when_the_body_turns_whole_turns():
+    # fins turn the body exactly twice between the hang and the rest: the two gravity observations
+    # then see the transverse bias the same way, and only the plumb hang tells it from a tilt
+    depth = 100.0 + 27.0 * 1.2 / 3  # make_drop's fall depth + penetration (v_imp ~ v_t)
+    imu, truth = make_drop(seed=6, incl_deg=4.0, spin_per_m=4 * np.pi / depth)
+    seg = segment_launch(imu)
+    kw = dict(rest_window=seg.rest, hang_window=seg.hang, propagate=simple_propagate)
+    b = estimate_inrun_biases(imu, **kw)
+    assert any("vertical-hang assumption" in w for w in b.warnings)
+    assert np.all(np.abs(b.b_a - truth["accel_bias"]) < 3e-3 * G)  # 3 mg
+    free = estimate_inrun_biases(imu, hang_vertical_sigma_deg=None, **kw)
+    assert np.max(free.sigma_b_a[1:]) > 5 * np.max(b.sigma_b_a[1:])  # the data alone cannot say
+
+
+def test_up_vector_is_given_in_the_body_frame_at_the_end_of_the_hang():
+    imu, truth = make_drop(seed=2, sway_deg=2.0)
+    b, seg = _estimate(imu)
+    k = b.up_frame_index
+    assert k == b.hang_window[1] - 1 <= seg.hang[1] - 1
+    from subsea_imu_ros.core import quaternion as Q
+
+    up_true = Q.rotate(Q.conjugate(truth["q_nb"][k]), np.array([0.0, 0.0, 1.0]))
+    assert np.degrees(np.arccos(np.clip(up_true @ b.up_0, -1, 1))) < 0.3  # sway is 2 deg

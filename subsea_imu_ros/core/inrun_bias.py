@@ -6,7 +6,9 @@
 * **Accelerometer bias** ``b_a`` (m/s^2): the mean specific force minus the gravity reaction
   predicted from the attitude.  With a hang window *and* a rest window the attitude change between
   them is known from the bias-corrected gyros, so both windows are expressed in one frame -- the
-  body frame at the first hang sample, "frame 0" -- where, for every static sample ``j``,
+  body frame at the *last* sample of the hang window, "frame 0" (closest to the release, so the
+  attitude random walk of the propagation is as short as possible) -- where, for every static
+  sample ``j``,
 
       ``C_0j f_j = g u_0 + C_0j b_a + noise``      (``u_0``: unit up vector in frame 0)
 
@@ -18,6 +20,12 @@
   (``accel_prior_sigma_mps2``, default 0.5 m/s^2 ~ 50 mg, a generous MEMS turn-on bias) keeps a
   direction that the data cannot see (e.g. no rotation between the windows, or a single window)
   at zero with that prior as its reported uncertainty -- such cases also get a warning.
+* **Vertical hang** (the seed's premise: the anchor hangs plumb from its padeye, body +x straight
+  down): a second weak prior says that the *mean* hang attitude has body +x vertical, with a 1-sigma
+  tilt of ``hang_vertical_sigma_deg`` (default 0.2 deg; None switches it off).  When the fins turn the
+  body by a whole number of turns between the windows, the transverse bias cannot be told apart from
+  a hang tilt by the data; this prior then decides (and the warning says so).  Otherwise the two
+  gravity observations outweigh it by far (1 mg ~ 0.06 deg).
 
 The attitude between the windows is propagated with ``propagate(imu) -> q (n, 4)``, the attitude
 of every sample relative to the first (identity at sample 0); by default the core strapdown
@@ -63,6 +71,7 @@ class InRunBiases:
     n_gyro: int
     accel_method: str
     up_0: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
+    up_frame_index: int | None = None  # sample whose body frame up_0 is expressed in (hang end)
     warnings: tuple[str, ...] = ()
 
     @classmethod
@@ -125,6 +134,8 @@ def estimate_inrun_biases(
     edge_trim_s: float = 0.25,
     gyro_from_hang: bool = False,
     accel_prior_sigma_mps2: float = 0.5,
+    hang_vertical_sigma_deg: float | None = 0.2,
+    hang_span_s: float | None = None,
     propagate: Callable[[ImuSamples], np.ndarray] | None = None,
 ) -> InRunBiases:
     """Gyro and accelerometer biases from a recording's motionless windows.
@@ -154,6 +165,11 @@ def estimate_inrun_biases(
     warnings: list[str] = []
     rest = _trim(rest_window, imu.t_ns, edge_trim_s)
     hang = None if hang_window is None else _trim(hang_window, imu.t_ns, edge_trim_s)
+    if hang is not None and hang_span_s is not None:  # only the end of the hang: shorter propagation
+        k0 = int(np.searchsorted(imu.t_ns, imu.t_ns[hang[1] - 1] - int(hang_span_s * NS_PER_S), side="left"))
+        if hang[1] - k0 >= 3:
+            hang = (max(hang[0], k0), hang[1])
+    up_index = None
 
     # -- gyro: mean over the rest (optionally pooled with the hang) -------------------------------
     gyro_windows = [rest] + ([hang] if (gyro_from_hang and hang is not None) else [])
@@ -164,6 +180,7 @@ def estimate_inrun_biases(
     if hang is None:
         y = imu.f_b[rest[0]:rest[1]]
         windows = [(y.mean(axis=0), np.eye(3), y.shape[0], _pooled_sigma(y))]
+        hang_M = None
         method = "single_window"
         warnings.append("accelerometer bias from the rest window alone: only its component along "
                         "gravity is observable")
@@ -172,11 +189,14 @@ def estimate_inrun_biases(
         q0j = np.asarray((propagate or strapdown_relative_attitude)(seg), dtype=np.float64)
         if q0j.shape != (len(seg), 4):
             raise DataError(f"propagate() must return ({len(seg)}, 4) quaternions, got {q0j.shape}")
+        e = hang[1] - 1 - hang[0]  # re-reference to the body frame at the last hang sample
+        q0j = Q.multiply(Q.conjugate(q0j[e])[None, :], q0j)
+        up_index = hang[1] - 1
         C0j = Q.to_matrix(q0j)
         y0 = np.einsum("nij,nj->ni", C0j, imu.f_b[hang[0]:rest[1]])
         # angle random walk of the propagation from the hang to the rest: sigma_phi = sigma_g sqrt(T dt)
         dt = float(np.median(np.diff(imu.t_ns))) / NS_PER_S
-        t_span = (imu.t_ns[rest[0]] - 0.5 * (imu.t_ns[hang[0]] + imu.t_ns[hang[1] - 1])) / NS_PER_S
+        t_span = (imu.t_ns[rest[0]] - imu.t_ns[hang[1] - 1]) / NS_PER_S
         sigma_phi = float(np.sqrt(np.mean(sigma_b_g**2)) * np.sqrt(om.shape[0]) * np.sqrt(max(t_span, 0.0) * dt))
         windows = []
         for k, (a, b) in enumerate((hang, rest)):
@@ -186,18 +206,26 @@ def estimate_inrun_biases(
             if k == 1:  # fold the attitude uncertainty into the rest window's effective weight
                 sk = float(np.sqrt(sk**2 + nk * (gravity_mps2 * sigma_phi) ** 2))
             windows.append((y0[sl].mean(axis=0), C0j[sl].mean(axis=0), nk, sk))
+        hang_M = windows[0][1]
         method = "two_window"
-    b_a, sigma_b_a, up_0 = _solve_accel_bias(windows, gravity_mps2, accel_prior_sigma_mps2)
+    hang_prior = None
+    if hang_M is not None and hang_vertical_sigma_deg is not None:
+        if not hang_vertical_sigma_deg > 0:
+            raise DataError("hang_vertical_sigma_deg must be > 0 (or None)")
+        hang_prior = (hang_M, float(np.radians(hang_vertical_sigma_deg)))
+    b_a, sigma_b_a, up_0 = _solve_accel_bias(windows, gravity_mps2, accel_prior_sigma_mps2, hang_prior)
     weak = [ax for ax, s in zip("xyz", sigma_b_a, strict=True) if s > WEAK_ACCEL_BIAS_SIGMA_MPS2]
     if weak and method == "two_window":
         warnings.append(
             "accelerometer bias weakly observable on axis " + ",".join(weak)
-            + " (the attitude barely changed between the hang and the rest)"
+            + " (the attitude barely changed between the hang and the rest"
+            + ("; taken from the vertical-hang assumption)" if hang_prior is not None else ")")
         )
     return InRunBiases(
         b_g=b_g, sigma_b_g=sigma_b_g, b_a=b_a, sigma_b_a=sigma_b_a,
         gyro_windows=tuple(gyro_windows), rest_window=rest, hang_window=hang,
-        n_gyro=int(om.shape[0]), accel_method=method, up_0=up_0, warnings=tuple(warnings),
+        n_gyro=int(om.shape[0]), accel_method=method, up_0=up_0, up_frame_index=up_index,
+        warnings=tuple(warnings),
     )
 
 
@@ -216,10 +244,12 @@ def _perp_basis(u: np.ndarray) -> np.ndarray:
     return np.column_stack([e1, e2])
 
 
-def _solve_accel_bias(windows, g: float, prior_sigma: float, iters: int = 20):
+def _solve_accel_bias(windows, g: float, prior_sigma: float, hang_prior=None, iters: int = 20):
     """Gauss-Newton for (u unit, b) in y_k = g u + M_k b (see the module docstring).
 
-    ``windows``: list of (y_k (3,), M_k (3, 3), N_k, sigma_k).  Returns b (3,), sigma_b (3,), u (3,).
+    ``windows``: list of (y_k (3,), M_k (3, 3), N_k, sigma_k).  ``hang_prior``: None or (M_H, sigma
+    rad): the mean hang up vector ``M_H^T u`` has zero y and z components (body +x vertical).
+    Returns b (3,), sigma_b (3,), u (3,).
     """
     if prior_sigma <= 0:
         raise DataError("accel_prior_sigma_mps2 must be > 0")
@@ -235,6 +265,10 @@ def _solve_accel_bias(windows, g: float, prior_sigma: float, iters: int = 20):
             res.append(w * (y - g * u - M @ b))
         rows.append(np.hstack([np.zeros((3, 2)), np.eye(3) / prior_sigma]))
         res.append(b / prior_sigma)
+        if hang_prior is not None:
+            MH, sh = hang_prior
+            rows.append(np.hstack([(MH.T @ E)[1:] / sh, np.zeros((2, 3))]))
+            res.append((MH.T @ u)[1:] / sh)
         J = np.vstack(rows)
         r = np.concatenate(res)
         JtJ = J.T @ J

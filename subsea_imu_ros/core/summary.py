@@ -9,11 +9,10 @@ Pipeline of :func:`compute_launch_summary` (every step is a core function of its
 3. :func:`~.inrun_bias.estimate_inrun_biases` from the hang and rest windows;
 4. Algorithm I (:func:`~.geometric.algorithm_one`) without the in-run correction -> ``uncorrected``
    and with it -> the top-level headline fields;
-5. Algorithm II (:mod:`.strapdown`) on the corrected samples -> ``strapdown``: levelling in the hang
-   (the up direction fitted with the accelerometer bias, at the first hang sample), the attitude
-   carried through the hang by the gyros, the heading fixed to ``initial_azimuth_deg`` at the
-   release, velocity and position started at rest (0) at the end of the hang window; results read at
-   the rest start.  ``final_position_m`` is in the published frame (``nav_frame``), relative to the
+5. Algorithm II (:mod:`.strapdown`) on the corrected samples -> ``strapdown``: levelling at the end
+   of the hang window (the up direction fitted together with the accelerometer bias, see
+   :mod:`.inrun_bias`), the heading fixed to ``initial_azimuth_deg`` at the release, velocity and
+   position started at rest (0) at the end of the hang window; results read at the rest start.  ``final_position_m`` is in the published frame (``nav_frame``), relative to the
    hang (the IMU does not move before the release).
 6. warnings from every check in :data:`WARNING_CHECKS` (add a function there to add a warning).
 
@@ -100,20 +99,19 @@ def algorithm_two(
     rel, r0 = segments.release, segments.rest[0]
     # levelling: the up direction fitted together with the accelerometer bias (at the first sample
     # of the trimmed hang window) when the two-window fit ran, else the mean corrected hang force
-    if biases.hang_window is not None and np.all(np.isfinite(biases.up_0)):
-        hs = int(biases.hang_window[0])
+    if biases.up_frame_index is not None and np.all(np.isfinite(biases.up_0)):
+        k_start = int(biases.up_frame_index)
         q0 = align(biases.up_0 * gravity_mps2, initial_azimuth_deg)
     else:
-        hs = h0
+        k_start = h1 - 1
         q0 = align(cor.f_b[h0:h1].mean(axis=0), initial_azimuth_deg)
-    # attitude through the hang (sway), then heading fixed to the operator's value at the release
-    hang_traj = integrate(cor[hs:rel + 1], q0, gravity_mps2=gravity_mps2, max_dt_ratio=None)
+    # attitude from the end of the hang to the release, then the heading fixed to the operator's
+    # value at the release (a rotation about the vertical keeps the levelling)
+    hang_traj = integrate(cor[k_start:rel + 1], q0, gravity_mps2=gravity_mps2, max_dt_ratio=None)
     q_rel = np.asarray(hang_traj.q_nb)[-1]
     dpsi = math.radians(float(angles.angle_diff_deg(initial_azimuth_deg, angles.heading_deg(q_rel))))
     rz = _rot_about_up(-dpsi)  # azimuth is clockwise from north: a rotation about up by -dpsi
-    k_start = h1 - 1
-    k_idx = int(np.searchsorted(hang_traj.t_ns, cor.t_ns[k_start]))
-    q_start = Q.multiply(rz, np.asarray(hang_traj.q_nb)[k_idx])
+    q_start = Q.multiply(rz, q0)
     traj = integrate(cor[k_start:], q_start, gravity_mps2=gravity_mps2, v0_n=np.zeros(3), p0_n=np.zeros(3),
                      max_dt_ratio=None)  # gaps: integrated across, and warned about
     t = traj.t_ns

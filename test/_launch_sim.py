@@ -1,0 +1,76 @@
+"""Simulated ``mems`` drops with a bench calibration of the *same unit* (tests and benchmark).
+
+The seed's pipeline: a bench calibration (tilt clamp + rate table + six positions, fitted by the
+calibration engineer's ``subsea-imu calibrate`` code) supplies scale factors and misalignment; its
+biases are discarded (turn-on biases differ between power-ups) so the biases come from the
+recording itself, as in the seed.  ``core.simulate`` realises a unit from its seed, so bench
+sessions simulated with the drop's seed measure the same unit.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from subsea_imu_ros.core.bench_sessions import BenchParams
+from subsea_imu_ros.core.sensor_model import preset
+from subsea_imu_ros.core.simulate import DropParams, simulate_session
+
+BENCH = (
+    BenchParams(kind="tilt", tilt_angles_deg=(0.0, 30.0, 60.0, 90.0), n_acq=2, acq_s=2.0, move_s=1.5,
+                gap_s=0.5, lead_s=2.0),
+    BenchParams(kind="rate_table", rates_dps=(30.0, -30.0, 90.0, -90.0), n_acq=2, acq_s=2.0, move_s=1.5,
+                gap_s=0.5, spin_up_s=1.5, lead_s=2.0),
+    BenchParams(kind="six_position", n_acq=2, acq_s=3.0, move_s=1.5, gap_s=0.5, lead_s=2.0),
+)
+
+# drop geometries: the seed's three experiments (Table 2) and a spread of others
+CASES = [
+    dict(seed=1, final_inclination_deg=4.4, final_azimuth_deg=37.2, initial_azimuth_deg=15.0,
+         terminal_velocity_mps=27.65, spin_rate_dps=90.0),
+    dict(seed=2, final_inclination_deg=5.2, final_azimuth_deg=277.4, initial_azimuth_deg=200.0,
+         terminal_velocity_mps=25.47, spin_rate_dps=70.0, density_ratio=3.5),
+    dict(seed=3, final_inclination_deg=6.4, final_azimuth_deg=130.8, initial_azimuth_deg=310.0,
+         terminal_velocity_mps=27.25, spin_rate_dps=110.0),
+    dict(seed=4, final_inclination_deg=2.5, final_azimuth_deg=200.0, initial_azimuth_deg=90.0,
+         terminal_velocity_mps=26.0, spin_rate_dps=60.0, sway_amplitude_deg=1.0),
+    dict(seed=5, final_inclination_deg=3.3, final_azimuth_deg=320.0, initial_azimuth_deg=0.0,
+         terminal_velocity_mps=28.5, spin_rate_dps=120.0),
+    dict(seed=6, final_inclination_deg=8.0, final_azimuth_deg=95.0, initial_azimuth_deg=250.0,
+         terminal_velocity_mps=24.0, spin_rate_dps=80.0, sway_amplitude_deg=0.5),
+]
+
+
+def bench_calibration(seed: int, workdir: Path, *, keep_bias: bool = False):
+    """ImuCalibration of unit ``seed`` fitted from simulated bench bags (biases zeroed by default)."""
+    from subsea_imu_ros.cli.calibrate import calibrate_sessions
+    from subsea_imu_ros.simbag import write_session
+
+    paths = []
+    for bp in BENCH:
+        ses = simulate_session(bp.kind, preset("mems"), seed=seed, bench=bp)
+        paths.append(write_session(ses, Path(workdir) / f"{bp.kind}_{seed}", odometry_rate_hz=0))
+    cal, _, _ = calibrate_sessions(paths)
+    if not keep_bias:
+        cal = cal.replace(b_a=np.zeros(3), b_g=np.zeros(3))
+    return cal
+
+
+def mems_drop(case: dict, **extra):
+    """(SimSession, DropParams) of one case (hang 10 s, fall 8 s, rest 12 s unless overridden)."""
+    kw = {k: v for k, v in case.items() if k != "seed"}
+    kw.update(extra)
+    drop = DropParams(hang_s=kw.pop("hang_s", 10.0), fall_time_s=kw.pop("fall_time_s", 8.0),
+                      rest_s=kw.pop("rest_s", 12.0), **kw)
+    return simulate_session("drop", preset("mems"), seed=case["seed"], drop=drop), drop
+
+
+def calibrated_case(case: dict, workdir=None, **extra):
+    """(session, calibration) for a case; the calibration comes from the same unit's bench bags."""
+    ses, _ = mems_drop(case, **extra)
+    if workdir is None:
+        with tempfile.TemporaryDirectory() as d:
+            return ses, bench_calibration(case["seed"], Path(d))
+    return ses, bench_calibration(case["seed"], Path(workdir))
