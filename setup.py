@@ -16,6 +16,7 @@ EXECUTABLES = {
     "replay": "subsea_imu_ros.nodes.replay:main",
     "calibration": "subsea_imu_ros.nodes.calibration:main",
     "integrator": "subsea_imu_ros.nodes.integrator:main",
+    "summary": "subsea_imu_ros.nodes.summary:main",
 }
 
 setup(

@@ -243,6 +243,8 @@ SUMMARY = (
          "(std_msgs/String, transient-local) when complete, again if it changes", read_only=True),
     Spec("result_period", 1.0, "seconds between checks for a complete launch (for the topic)", lo=0.05),
     Spec("buffer_max_samples", 2_000_000, "samples kept for the summary", read_only=True, lo=1000),
+    Spec("calibrated_upstream", False, "the input was calibrated upstream with a calibration file (sets "
+         "the JSON's 'calibrated' field)", read_only=True),
 )
 
 
@@ -331,6 +333,7 @@ class SummaryConfig:
     publish_result: bool
     result_period: float
     buffer_max_samples: int
+    calibrated_upstream: bool
 
     @classmethod
     def from_values(cls, values: Mapping[str, Any]) -> SummaryConfig:

@@ -87,6 +87,7 @@ def test_replay_executable_refuses_a_bad_parameter_with_the_reason(colcon_instal
 RUNNING = {
     "calibration": ((), "no calibration_file: identity"),
     "integrator": (("nav_frame:=ned",), "waiting for 2 s at rest to align"),
+    "summary": (("initial_azimuth_deg:=12.5",), "serving /launch_summary"),
 }
 
 

@@ -1,0 +1,110 @@
+"""The summary node in process: success=false with a reason until the launch is complete, then the
+JSON the CLI prints for the same bag (schema-valid), also published once on a transient-local topic."""
+
+import contextlib
+import io
+import json
+
+import pytest
+from conftest import validate_launch_summary
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from ros_fixtures import RosContext, short_drop, spin_until, write_session_bag
+from std_srvs.srv import Trigger
+
+from subsea_imu_ros.bagio import read_imu
+from subsea_imu_ros.cli import main as cli_main
+from subsea_imu_ros.conversions import Imu, String, samples_to_imu_msgs
+from subsea_imu_ros.nodes.calibration import CalibrationNode
+from subsea_imu_ros.nodes.replay import ReplayNode
+from subsea_imu_ros.nodes.summary import RESULT_TOPIC, SummaryNode
+from subsea_imu_ros.qos import imu_publisher_qos, latched_qos
+
+pytestmark = pytest.mark.ros
+AZ = 30.0
+
+
+@pytest.fixture(scope="module")
+def drop_bag(tmp_path_factory):
+    return write_session_bag(short_drop(seed=7), tmp_path_factory.mktemp("summary") / "drop")
+
+
+@pytest.fixture
+def ctx():
+    c = RosContext()
+    yield c
+    c.close()
+
+
+def cli_json(bag, *extra) -> str:
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        code = cli_main(["summary", str(bag), "--json", "--initial-azimuth-deg", str(AZ), *extra])
+    assert code == 0
+    return out.getvalue().strip()
+
+
+def _p(**kw):
+    return [Parameter(k, value=v) for k, v in kw.items()]
+
+
+def _call(ex, node, name="/launch_summary"):
+    cli = node.create_client(Trigger, name)
+    assert spin_until(ex, cli.service_is_ready, 10)
+    fut = cli.call_async(Trigger.Request())
+    assert spin_until(ex, fut.done, 20)
+    return fut.result()
+
+
+def test_service_answers_false_until_complete_then_the_cli_json(ctx, drop_bag):
+    imu = read_imu(drop_bag)
+    summ = ctx.add(SummaryNode(context=ctx.context, parameter_overrides=_p(
+        imu_qos="reliable", initial_azimuth_deg=AZ, result_period=0.1)))
+    client = ctx.add(Node("mission", context=ctx.context))
+    results = []
+    client.create_subscription(String, RESULT_TOPIC, results.append, latched_qos())
+    src = client.create_publisher(Imu, "imu/data_calibrated", imu_publisher_qos())
+    ex = SingleThreadedExecutor(context=ctx.context)
+    ex.add_node(summ)
+    ex.add_node(client)
+    r = _call(ex, client)
+    assert not r.success and "no IMU samples" in r.message
+    # the hang and the fall only: not complete
+    assert spin_until(ex, lambda: src.get_subscription_count() >= 1, 10)
+    part = imu[:700]
+    for m in samples_to_imu_msgs(part):
+        src.publish(m)
+    assert spin_until(ex, lambda: summ.received >= 700, 20)
+    r = _call(ex, client)
+    assert not r.success and "not complete" in r.message
+    assert not results
+    # the rest of the bag
+    for m in samples_to_imu_msgs(imu[700:]):
+        src.publish(m)
+    assert spin_until(ex, lambda: summ.received >= len(imu), 20)
+    r = _call(ex, client)
+    assert r.success, r.message
+    assert r.message == cli_json(drop_bag)
+    doc = validate_launch_summary(r.message)
+    assert doc["samples"] == len(imu)
+    assert spin_until(ex, lambda: results and results[-1].data == r.message, 10)
+
+
+def test_behind_replay_and_calibration_the_json_equals_the_cli(ctx, drop_bag):
+    summ = ctx.add(SummaryNode(context=ctx.context, parameter_overrides=_p(imu_qos="reliable", initial_azimuth_deg=AZ)))
+    cal = ctx.add(CalibrationNode(context=ctx.context, parameter_overrides=_p(imu_qos="reliable")))
+    ex = SingleThreadedExecutor(context=ctx.context)
+    ex.add_node(summ)
+    ex.add_node(cal)
+    assert spin_until(ex, lambda: cal.pub.get_subscription_count() >= 1, 10)
+    rp = ctx.add(ReplayNode(context=ctx.context, parameter_overrides=_p(bag=str(drop_bag), rate=0.0,
+                                                                      wait_for_subscribers=1)))
+    ex.add_node(rp)
+    n = len(read_imu(drop_bag))
+    assert spin_until(ex, lambda: summ.received >= n, 30)
+    ok, text = summ.compute()
+    assert ok, text
+    want = json.loads(cli_json(drop_bag))
+    got = json.loads(text)
+    assert got == want
