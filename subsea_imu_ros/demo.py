@@ -1,6 +1,8 @@
 """``make demo``: run what exists of the main job on the bundled sample bags.
 
-For now: ``subsea-imu info`` on every sample bag in ``bags/``.  While ``bags/`` holds none, it
+For now, offline (no ROS graph): for every sample bag in ``bags/``, ``subsea-imu info``, and for
+the simulated drops (``truth.json`` kind ``drop``) also ``subsea-imu summary`` with the bag's
+initial azimuth, followed by the true values the simulator recorded.  While ``bags/`` holds none, it
 writes a clearly labelled synthetic static recording (anchor hanging tip down, 200 Hz, 10 s) to a
 temporary directory with :class:`~subsea_imu_ros.bagio.BagWriter` and runs ``info`` on that.
 (The full pipeline demo replaces this module once the pipeline exists.)
@@ -50,10 +52,21 @@ def main(argv: list[str] | None = None) -> int:
 
     bags = sample_bags()
     if bags:
+        from .core.simulate import read_truth
+
         rc = 0
         for bag in bags:
-            print(f"== subsea-imu info {bag.relative_to(REPO)}", flush=True)
+            name = bag.relative_to(REPO)
+            print(f"== subsea-imu info {name}", flush=True)
             rc = max(rc, cli_main(["info", str(bag)]))
+            truth = read_truth(bag) if bag.is_dir() else None
+            if truth and truth.get("kind") == "drop":
+                az = f"{truth['initial_azimuth_deg']:g}"
+                print(f"\n== subsea-imu summary {name} --initial-azimuth-deg {az}", flush=True)
+                rc = max(rc, cli_main(["summary", str(bag), "--initial-azimuth-deg", az]))
+                print("  truth (truth.json): inclination {final_inclination_deg:.2f} deg, azimuth "
+                      "{final_azimuth_deg:.2f} deg, heading {final_heading_deg:.2f} deg, terminal velocity "
+                      "{terminal_velocity_mps:.2f} m/s".format(**truth), flush=True)
             print(flush=True)
         return rc
     with tempfile.TemporaryDirectory(prefix="subsea_imu_demo_") as tmp:

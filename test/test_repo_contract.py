@@ -49,6 +49,9 @@ def test_make_demo_runs_the_demo_module():
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert "subsea-imu info" in proc.stdout and "samples" in proc.stdout
+    if any((b / "truth.json").is_file() and '"drop"' in (b / "truth.json").read_text()
+           for b in demo.sample_bags()):
+        assert "== subsea-imu summary" in proc.stdout and "truth (truth.json)" in proc.stdout
 
 
 def test_demo_finds_rosbag2_directories_and_ros1_files(tmp_path):
