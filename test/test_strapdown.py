@@ -348,3 +348,22 @@ def test_zero_velocity_smoother_rejects_bad_windows():
         zero_velocity_smoother(tr, (50, 60), (10, 20))
     with pytest.raises(DataError, match="windows"):
         zero_velocity_smoother(tr, (0, 10), (90, 120))
+
+
+def test_ideal_drop_bag_in_bags_folder_meets_the_numerical_floor():
+    from pathlib import Path
+
+    from subsea_imu_ros.bagio import read_imu
+    from subsea_imu_ros.core.simulate import read_truth
+
+    bag = Path(__file__).resolve().parents[1] / "bags" / "drop_ideal"
+    if not bag.is_dir():
+        pytest.skip(f"{bag} not present")
+    imu, truth = read_imu(bag), read_truth(bag)
+    hang = imu.t_s < truth["release_time"] - 0.5
+    tr = integrate(imu, align(imu.f_b[hang].mean(axis=0), truth["initial_azimuth_deg"]))
+    q_final = angles.attitude_from_angles(truth["final_inclination_deg"], truth["final_azimuth_deg"],
+                                          truth["final_heading_deg"])
+    assert _att_err_deg(tr.q_nb[-1], q_final) < 1e-3
+    assert np.linalg.norm(tr.p_n[-1] - np.array(truth["final_position_m"])) < 0.05
+    assert abs(np.linalg.norm(tr.v_n, axis=1).max() - truth["terminal_velocity_mps"]) < 0.01
