@@ -118,6 +118,22 @@ def floor_section(lines):
                      f"{np.linalg.norm(tr.p_n[-1] - np.array(truth['final_position_m'])):.2e} | "
                      f"{np.linalg.norm(tr.v_n, axis=1).max() - truth['terminal_velocity_mps']:+.2e} | 1e-3 / 5e-2 / 1e-2 |")
     lines += ["", "The terminal velocity error is mostly the 100 Hz sampling of the true maximum.", ""]
+    lines += ["Zero-velocity smoother on noisy drops (preset `mems`, uncalibrated; gyro bias = mean over "
+              "the final rest; windows: hang t < release - 0.5 s, rest t > rest start + 0.5 s).", "",
+              "| seed | final position error raw (m) | smoothed (m) | terminal velocity error raw / smoothed (m/s) |",
+              "|---|---|---|---|"]
+    for seed in (0, 1, 2):
+        ses = sim.simulate_session("drop", preset("mems"), seed=seed)
+        imu, truth = ses.imu, ses.truth
+        hang = np.nonzero(imu.t_s < truth["release_time"] - 0.5)[0]
+        rest = np.nonzero(imu.t_s > truth["rest_start_time"] + 0.5)[0]
+        imu_c = imu.with_values(omega_b=imu.omega_b - imu.omega_b[rest].mean(axis=0))
+        tr = S.integrate(imu_c, S.align(imu.f_b[hang].mean(axis=0), truth["initial_azimuth_deg"]))
+        sm = S.zero_velocity_smoother(tr, (int(hang[0]), int(hang[-1]) + 1), (int(rest[0]), int(rest[-1]) + 1))
+        p_true, vt = np.array(truth["final_position_m"]), truth["terminal_velocity_mps"]
+        lines.append(f"| {seed} | {np.linalg.norm(tr.p_n[-1] - p_true):.2f} | {np.linalg.norm(sm.p_n[-1] - p_true):.2f} | "
+                     f"{np.linalg.norm(tr.v_n, axis=1).max() - vt:+.2f} / {np.linalg.norm(sm.v_n, axis=1).max() - vt:+.2f} |")
+    lines.append("")
 
 
 def real_section(lines):
