@@ -126,3 +126,26 @@ def test_optional_sections_may_be_null(tmp_path):
     back = load_calibration(p)
     assert back.noise is None and back.temperature_a is None
     np.testing.assert_array_equal(back.M_g, np.eye(3))
+
+
+def test_documented_example_is_a_valid_calibration_file():
+    import re
+
+    from conftest import REPO
+
+    from subsea_imu_ros.core.calibration_file import calibration_from_dict
+
+    text = (REPO / "msg_conventions" / "calibration_file.md").read_text()
+    (block,) = re.findall(r"```yaml\n(.*?)```", text, flags=re.S)
+    cal = calibration_from_dict(yaml.safe_load(block), "calibration_file.md")
+    assert cal.temperature_a is not None and cal.temperature_g is None and cal.noise is not None
+    # and every key the loader knows is documented
+    from subsea_imu_ros.core import calibration_file as cf
+
+    names = set(cf._TOP) | set(cf._SENSOR) | set(cf._TEMP)
+    for sec in cf._TRIAD.values():
+        names |= set(sec)
+    for sec in cf._NOISE.values():
+        names |= set(sec)
+    for n in names:
+        assert n in text, n

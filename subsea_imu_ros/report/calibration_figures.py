@@ -55,8 +55,9 @@ def axis_fit_figure(fit, *, title: str | None = None, size=(6.4, 5.0)):
 def allan_figure(res, terms, *, axes=(0, 1, 2), title: str | None = None, size=(6.4, 4.6)):
     """Allan deviation of some axes of an :class:`core.allan.AllanResult` (log-log), with the
     chi-square confidence band and slope guides from the fitted noise terms: -1/2 (white noise N),
-    0 (bias-instability floor 0.664 B) and +1/2 (rate random walk K).  Units deg/s (gyro) or mg."""
-    from ..core.allan import FLICKER_FLOOR
+    0 (bias-instability floor 0.664 B) and +1/2 (rate random walk K), plus the white + Gauss-Markov
+    model curve.  Units deg/s (gyro) or mg."""
+    from ..core.allan import FLICKER_FLOOR, gauss_markov_avar
 
     fig = new_figure(*size)
     ax = fig.subplots()
@@ -79,6 +80,9 @@ def allan_figure(res, terms, *, axes=(0, 1, 2), title: str | None = None, size=(
             ax.axhline(FLICKER_FLOOR * t.bias_instability * k, color=c, ls="--", lw=0.8)
         if t.rate_random_walk > 0:
             ax.loglog(tau, t.rate_random_walk * np.sqrt(tau / 3.0) * k, "-.", color=c, lw=0.8)
+        if t.gm_sigma > 0:
+            gm = np.sqrt(t.white_density**2 / tau + gauss_markov_avar(tau, t.gm_sigma**2, t.gm_tau_s))
+            ax.loglog(tau, gm * k, "-", color=c, lw=2.5, alpha=0.25)
     lo = np.nanmin(res.ci_low[:, list(axes)] * k) if len(tau) else 1e-6
     hi = np.nanmax(res.ci_high[:, list(axes)] * k) if len(tau) else 1.0
     ax.set_ylim(lo / 2, hi * 2)
@@ -89,6 +93,7 @@ def allan_figure(res, terms, *, axes=(0, 1, 2), title: str | None = None, size=(
     ax.plot([], [], "k:", lw=0.9, label="slope −½: white noise")
     ax.plot([], [], "k--", lw=0.8, label="0.664 B: bias instability")
     ax.plot([], [], "k-.", lw=0.8, label="slope +½: rate random walk")
+    ax.plot([], [], "k-", lw=2.5, alpha=0.25, label="white + Gauss-Markov fit")
     ax.legend(fontsize=7, loc="best")
     return fig
 
