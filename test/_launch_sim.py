@@ -1,6 +1,7 @@
 """Simulated ``mems`` drops with a bench calibration of the *same unit* (tests and benchmark).
 
-The seed's pipeline: a bench calibration (tilt clamp + rate table + six positions, fitted by the
+The seed's pipeline: a bench calibration (tilt clamp + rate table + six positions + a climate-chamber
+temperature sweep, fitted by the
 calibration engineer's ``subsea-imu calibrate`` code) supplies scale factors and misalignment; its
 biases are discarded (turn-on biases differ between power-ups) so the biases come from the
 recording itself, as in the seed.  ``core.simulate`` realises a unit from its seed, so bench
@@ -24,6 +25,8 @@ BENCH = (
     BenchParams(kind="rate_table", rates_dps=(30.0, -30.0, 90.0, -90.0), n_acq=2, acq_s=2.0, move_s=1.5,
                 gap_s=0.5, spin_up_s=1.5, lead_s=2.0),
     BenchParams(kind="six_position", n_acq=2, acq_s=3.0, move_s=1.5, gap_s=0.5, lead_s=2.0),
+    BenchParams(kind="temperature_sweep", sweep_temperatures_c=(25.0, 15.0, 5.0, 15.0, 25.0), plateau_s=40.0,
+                ramp_s=30.0, settle_s=5.0),
 )
 
 # drop geometries: the seed's three experiments (Table 2) and a spread of others
