@@ -132,3 +132,19 @@ def test_apply_fills_covariance_from_noise_model():
     np.testing.assert_allclose(out.omega_cov[-1], np.eye(3) * (0.04 * DEG) ** 2 * fs)
     assert ImuCalibration.identity().apply(imu).f_cov is None
     np.testing.assert_array_equal(ImuCalibration.identity().apply(imu).f_b, imu.f_b)
+
+
+def test_gravity_sequence_gyro_fit_recovers_the_matrix_without_known_angles():
+    from subsea_imu_ros.core.calibration import fit_gyroscope_gravity_sequence
+
+    sensor = mems_sensor(4)
+    imu, ref = six_position_session(sensor, np.random.default_rng(2))  # 6 axis poses + 4 oblique ones
+    means = segment_means(imu, ref)
+    fit = fit_from_bench(means)
+    t = imu.t_ns
+    windows = [(int(np.searchsorted(t, m.t0_s * 1e9 - 1)), int(np.searchsorted(t, m.t1_s * 1e9 + 1))) for m in means]
+    f_cal = (np.array([m.f_mean_b for m in means]) - fit["b_a"]) @ fit["M_a"].T
+    M_g, ang = fit_gyroscope_gravity_sequence(imu, windows, f_cal, fit["b_g"])
+    assert np.max(np.abs(np.diag(M_g) / np.diag(sensor.M_g) - 1)) < 1e-3
+    assert np.max(np.abs(misalignment_deg(M_g) - misalignment_deg(sensor.M_g))) < 0.1
+    assert np.max(ang) < 0.3  # gravity directions carried pose to pose within the accelerometer noise

@@ -123,6 +123,22 @@ def test_ferraris_hand_turns_integrate_to_360_deg_within_1_deg(real_data):
         assert abs(f[axis] - sign * 9.81) < 0.01 and np.linalg.norm(np.delete(f, axis)) < 0.05
 
 
+def test_ferraris_gravity_sequence_gyro_fit_predicts_the_turns_within_2_percent(real_data):
+    """Independent of the turns' known angle: M_g from the pose-to-pose gravity directions only."""
+    from subsea_imu_ros.core.calibration import fit_gyroscope_gravity_sequence
+
+    imu, sections, rate = _load_session(real_data / "imucal_ferraris")
+    cal = _ferraris(imu, sections, rate, 9.81, trim=True)
+    windows, f_means, _ = static_pose_means(imu, accel_norm_tol_mps2=1.5)
+    assert len(windows) >= 10
+    M_g, ang = fit_gyroscope_gravity_sequence(imu, windows, (f_means - cal.b_a) @ cal.M_a.T, cal.b_g)
+    out = cal.replace(M_g=M_g).apply(imu)
+    turned = np.array([_turn_deg(out, sections[k], a) for k, a in TURNS.items()])
+    # measured: -361.2, -355.0, -360.8 deg (hand motions observe the y scale weakly)
+    np.testing.assert_allclose(turned, -360.0, rtol=0.02)
+    assert np.median(ang) < 1.0
+
+
 def _xsens(real_data):
     d = real_data / "imu_tk_xsens_multipos"
     a = np.loadtxt(d / "xsens_acc.mat")

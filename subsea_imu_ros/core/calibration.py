@@ -25,6 +25,8 @@ Estimation:
 * :func:`fit_gyroscope_known_rotations` -- Ferraris: bias-free integrated rate over motions of
   known rotation vector (e.g. 360 deg hand turns about each axis): ``sum (omega_raw - b_g) dt =
   A_g theta``, ``M_g = A_g^-1``.
+* :func:`fit_gyroscope_gravity_sequence` -- Tedaldi: no known angles; the rotation integrated
+  between consecutive static poses must carry one pose's gravity direction into the next.
 
 Covariances: :meth:`ImuCalibration.apply` fills ``f_cov`` / ``omega_cov`` from the white-noise
 densities of the noise model (per-sample variance ``N^2 fs`` on each raw axis, mapped through M);
@@ -51,6 +53,7 @@ __all__ = [
     "fit_six_position",
     "fit_accelerometer_multiposition",
     "fit_gyroscope_known_rotations",
+    "fit_gyroscope_gravity_sequence",
     "static_pose_means",
     "fit_temperature_model",
     "misalignment_deg",
@@ -378,6 +381,69 @@ def fit_gyroscope_known_rotations(motions, rotvecs_rad, b_g) -> tuple[np.ndarray
         raise CalibrationError("known rotations do not span three axes")
     At, *_ = np.linalg.lstsq(theta, W, rcond=None)  # W = theta A^T
     return np.linalg.inv(At.T), W
+
+
+def _chain(q: np.ndarray) -> np.ndarray:
+    """Ordered product q_0 ⊗ q_1 ⊗ ... of (n, 4) quaternions by pairwise (tree) reduction."""
+    from . import quaternion as Q
+
+    while q.shape[0] > 1:
+        if q.shape[0] % 2:
+            q = np.vstack([q, Q.identity()[None, :]])
+        q = Q.multiply(q[0::2], q[1::2])
+    return q[0]
+
+
+def fit_gyroscope_gravity_sequence(imu: ImuSamples, windows, f_cal_means, b_g, *, M0=None):
+    """Tedaldi gyro calibration without known angles: the rotation integrated between consecutive
+    static poses must carry the gravity direction of one pose into the next.
+
+    imu : raw record; windows : [(i0, i1), ...] static poses in time order (e.g. from
+    :func:`static_pose_means`); f_cal_means : (k, 3) *calibrated* specific force of each pose (its
+    direction is what matters); b_g : (3,) raw gyro bias (static mean).  For each motion between
+    pose j and j+1 the calibrated rate ``M_g (omega_raw - b_g)`` is integrated with the trapezoid
+    rotation vector per stamp interval and the ordered quaternion product; the residual is
+    ``u_{j+1} - C(q)^T u_j`` (unit gravity directions).  Nonlinear least squares (scipy
+    ``least_squares``) over the 9 entries of ``M_g``.  Rotations about the vertical only are invisible
+    to gravity, so the motions must turn every axis away from the vertical at some point.
+    Returns ``(M_g (3, 3), residual angles deg (k-1,) after the fit)``.
+    """
+    from scipy.optimize import least_squares
+
+    from . import quaternion as Q
+
+    u = np.asarray(f_cal_means, dtype=np.float64)
+    u = u / np.linalg.norm(u, axis=1, keepdims=True)
+    if len(windows) != len(u) or len(u) < 3:
+        raise CalibrationError("gravity-sequence gyro fit needs >= 3 static poses with their means")
+    motions = []
+    for (_, a), (b, _) in zip(windows[:-1], windows[1:], strict=True):
+        seg = imu[max(a - 1, 0) : b + 1]
+        if len(seg) < 2:
+            raise CalibrationError("static poses overlap or touch: no motion between them")
+        dt = np.diff(seg.t_ns) / NS_PER_S
+        motions.append((seg.omega_b - np.asarray(b_g), dt))
+
+    def rotations(M):
+        out = []
+        for w, dt in motions:
+            wc = w @ M.T
+            sig = 0.5 * (wc[1:] + wc[:-1]) * dt[:, None]
+            out.append(_chain(Q.from_rotvec(sig)))
+        return np.array(out)
+
+    def resid(p):
+        q = rotations(p.reshape(3, 3))
+        pred = Q.rotate(Q.conjugate(q), u[:-1])
+        return (u[1:] - pred).ravel()
+
+    p0 = (np.eye(3) if M0 is None else np.asarray(M0, dtype=np.float64)).ravel()
+    sol = least_squares(resid, p0, x_scale="jac", xtol=1e-12, ftol=1e-12)
+    M = sol.x.reshape(3, 3)
+    q = rotations(M)
+    pred = Q.rotate(Q.conjugate(q), u[:-1])
+    ang = np.degrees(np.arccos(np.clip(np.sum(pred * u[1:], axis=1), -1.0, 1.0)))
+    return M, ang
 
 
 def _integrate(imu: ImuSamples, b) -> np.ndarray:
