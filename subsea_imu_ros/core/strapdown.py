@@ -22,13 +22,18 @@ State at every sample time ``t_k`` (header stamps): ``q_nb(t_k)``, ``v_n(t_k)`` 
   ``sigma = dtheta + 1/2 ∫_0^h theta(tau) × omega(tau) dtau`` (``dtheta = ∫ omega``, ``theta(tau) =
   ∫_0^tau omega``).  The second term is the coning correction; on classic coning it removes the
   drift a constant-rate update has (see ``benchmarks/results/strapdown.md``).
-* **Velocity** (eqs. 15-17): ``v_n(k+1) = v_n(k) + C_nb(k) dv_b + g_n h`` with the body-frame
-  increment ``dv_b = ∫_0^h C_bk_b(tau) f_b(tau) dtau``, ``C_bk_b(tau) = exp(sigma(tau))``, by
-  3-point Gauss-Legendre quadrature.  Expanded to second order this is ``dv + 1/2 dtheta × dv``
-  (the seed's rotation compensation, eq. 15) ``+`` the sculling term ``1/2 ∫ (theta × f + v × omega)``;
-  the quadrature keeps those and the higher-order terms that matter when the body spins fast.
-* **Position**: ``p_n(k+1) = p_n(k) + v_n(k) h + C_nb(k) ∫_0^h (h - tau) C_bk_b(tau) f_b dtau +
-  g_n h^2 / 2`` -- the exact double integral of the same acceleration model (same quadrature).
+* **Velocity** (eqs. 15-17): ``v_n(k+1) = v_n(k) + ∫_tk^tk+1 C_nb(t) f_b(t) dt + g_n h``.  For rate
+  samples the specific force is rotated into ENU at the stencil samples with the attitude there,
+  ``f_n(t_j) = C_nb(t_j) f_b(t_j)``, and the cubic through those four values is integrated: exact
+  for the interpolant whatever the body's rotation rate.  Written in the body frame b(t_k) and
+  expanded to second order the same integral is ``C_nb(k) (dv + 1/2 dtheta × dv + dv_scul)`` -- the
+  seed's rotation compensation (eq. 15) plus the sculling term ``dv_scul = 1/2 ∫ (theta × f + v ×
+  omega)`` -- so both are contained, and the higher orders that matter when the body spins fast
+  (a 2 rev/s spin about a tilted axis keeps position to 1e-10 m; without them it drifts 2 m in
+  60 s).  For increment samples ``dv_b = ∫ exp(sigma(tau)) f_b(tau) dtau`` in b(t_k), with the
+  reconstructed polynomials and the coning-corrected ``sigma(tau)``, by 3-point Gauss-Legendre.
+* **Position**: ``p_n(k+1) = p_n(k) + v_n(k) h + ∫_0^h (h - tau) C_nb f_b dtau + g_n h^2 / 2`` --
+  the exact double integral of the same acceleration model (same interpolant / quadrature).
 
 ``coning=False`` drops the second-order terms: ``sigma = dtheta``, ``dv_b = dv + 1/2 dtheta × dv``
 and trapezoidal position -- the seed's algorithm on the reconstructed increments.
@@ -39,6 +44,10 @@ The batch path (:func:`integrate`) and the incremental path (:class:`Strapdown`)
 ``integrate`` is one ``step`` over all samples plus ``finish``; blocks are processed vectorised
 (increments for all intervals at once, the quaternion chain as a blocked prefix product, velocity
 and position as cumulative sums), so any split into blocks gives the same result to rounding.
+Where the stamps of a chunk are exactly uniform the stencil geometry (basis, weights) is computed
+once as scalars instead of per interval -- the same arithmetic.  Speed (benchmarks/results/
+strapdown.md): ~1.3e6 samples/s batch on one core (1.1e6 with jittered stamps); a ``step`` call
+costs ~0.8 ms of fixed overhead, so feed blocks rather than single samples at high rates.
 """
 
 from __future__ import annotations
@@ -313,7 +322,7 @@ def _intervals(t_ns, w, f, k, s, m, kind, coning, nav_force):
     out: dict[str, np.ndarray] = {"h": np.broadcast_to(h, (n,))}
     if kind == "rates":
         wn = _nodes(w, s, m)
-        A = _combine(M, wn)  # omega_b(tau) coefficients, (3, n) each
+        A = _combine(M, wn) if coning else []  # omega_b(tau) coefficients, (3, n) each
         Wq = _weights(M, hp, 1)
         dtheta = Wq[0] * wn[0]
         for j in range(1, m):
