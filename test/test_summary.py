@@ -101,20 +101,23 @@ def test_gaps_and_saturation_are_warned():
     om[:, 0] = np.minimum(om[:, 0], 1.5)
     s = compute_launch_summary(imu.with_values(omega_b=om)[keep], initial_azimuth_deg=truth["initial_azimuth_deg"])
     assert any("gap(s)" in w and "0.060 s" in w for w in s["warnings"]), s["warnings"]
-    assert any("gyro saturation on axis x" in w for w in s["warnings"]), s["warnings"]
-    assert len(WARNING_CHECKS) >= 3
+    assert any("x gyro saturated for" in w for w in s["warnings"]), s["warnings"]
+    assert len(WARNING_CHECKS) >= 2
 
 
 def test_bad_input_raises_one_line_errors():
     imu, truth = make_drop(seed=5)
     om = imu.omega_b.copy()
     om[50, 2] = np.inf
-    with pytest.raises(DataError, match="NaN or Inf"):
-        compute_launch_summary(imu.with_values(omega_b=om))
+    # bad samples are dropped, counted and warned (core.quality), not fatal
+    s = compute_launch_summary(imu.with_values(omega_b=om))
+    assert s["quality"]["nonfinite_samples"] == 1 and any("NaN or Inf" in w for w in s["warnings"])
     t = imu.t_ns.copy()
     t[300] = t[298]
-    with pytest.raises(DataError, match="goes backwards"):
-        compute_launch_summary(imu.with_values(t_ns=t))
+    s = compute_launch_summary(imu.with_values(t_ns=t))
+    assert s["quality"]["backward_stamps"] == 1 and any("goes backwards" in w for w in s["warnings"])
+    with pytest.raises(DataError, match="too few usable IMU samples"):
+        compute_launch_summary(imu.with_values(omega_b=np.full_like(om, np.nan)))
     with pytest.raises(ConfigError, match="nav_frame"):
         compute_launch_summary(imu, nav_frame="xyz")
     with pytest.raises(ConfigError, match="finite"):

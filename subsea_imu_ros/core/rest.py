@@ -87,6 +87,11 @@ class RestThresholds:
     accel_norm_tol_mps2 : limit on | |window-mean specific force| - g |, m/s^2.
     gravity_mps2 : g used by the norm test.
     min_duration_s : shortest rest window reported, s.
+    max_interval_ns : a window containing a stamp interval longer than this is never rest (a gap:
+        nothing was observed there, and attitude propagated across it is uncertain); None = no
+        limit.  :meth:`estimate` and :meth:`from_noise` set it to the window's own duration
+        (``window_samples`` nominal periods, 0.5 s by default): a hole longer than the window the
+        test looks at is time nobody observed.  Short dropouts (tens of ms) do not break a rest.
     """
 
     window_samples: int
@@ -98,6 +103,7 @@ class RestThresholds:
     accel_norm_tol_mps2: float = 0.5
     gravity_mps2: float = STANDARD_GRAVITY_MPS2
     min_duration_s: float = DEFAULT_MIN_DURATION_S
+    max_interval_ns: int | None = None
 
     def __post_init__(self) -> None:
         if int(self.window_samples) < 3:
@@ -132,6 +138,7 @@ class RestThresholds:
         w = max(3, int(round(window_s * rate_hz)))
         g = np.maximum(np.broadcast_to(np.asarray(gyro_sigma_radps, float), (3,)), GYRO_SIGMA_FLOOR_RADPS)
         a = np.maximum(np.broadcast_to(np.asarray(accel_sigma_mps2, float), (3,)), ACCEL_SIGMA_FLOOR_MPS2)
+        kw.setdefault("max_interval_ns", int(round(w * NS_PER_S / rate_hz)))
         return cls(w, g**2, a**2, **kw)
 
     @classmethod
@@ -165,6 +172,7 @@ class RestThresholds:
             av = np.percentile(avar, _ESTIMATE_PERCENTILE, axis=0) / q
         gv = np.clip(gv, GYRO_SIGMA_FLOOR_RADPS**2, GYRO_SIGMA_CAP_RADPS**2)
         av = np.clip(av, ACCEL_SIGMA_FLOOR_MPS2**2, ACCEL_SIGMA_CAP_MPS2**2)
+        kw.setdefault("max_interval_ns", int(round(w * NS_PER_S / rate)))
         return cls(w, gv, av, **kw)
 
 
@@ -241,6 +249,9 @@ class RestDetector:
         if g.shape[0] >= w:
             gr, ar, gm, an = window_variance_ratios(g, a, th)
             ok_abs = (gm <= th.gyro_mean_max_radps) & (an <= th.accel_norm_tol_mps2)
+            if th.max_interval_ns is not None:  # no rest across a gap in the stamps
+                c = np.concatenate([[0], np.cumsum(np.diff(t) > th.max_interval_ns)])
+                ok_abs &= (c[w - 1:] - c[:c.size - w + 1]) == 0
             can_enter = ok_abs & (gr <= th.enter_ratio) & (ar <= th.enter_ratio)
             can_stay = ok_abs & (gr <= th.exit_ratio) & (ar <= th.exit_ratio)
             end_idx0 = base + w - 1  # global index of the sample ending window 0

@@ -143,6 +143,10 @@ def segment_launch(
 
     # -- release -------------------------------------------------------------------------------
     at_hang = np.abs(a_s - 1.0) < hang_tolerance
+    th = rest_thresholds if rest_thresholds is not None else RestThresholds.estimate(
+        imu, gravity_mps2=g, min_duration_s=min_rest_s)
+    if th.max_interval_ns is not None:  # a gap ends a hang stretch, as it ends a rest window
+        at_hang[np.flatnonzero(np.diff(t) > th.max_interval_ns) + 1] = False
     below = a_s < release_fraction
     cands = np.flatnonzero(below & ~np.concatenate([[False], below[:-1]]))  # starts of drops
     if cands.size == 0:
@@ -190,8 +194,6 @@ def segment_launch(
     impact_end = spike + int(end_run[0]) if end_run.size else n
 
     # -- rest ----------------------------------------------------------------------------------
-    th = rest_thresholds if rest_thresholds is not None else RestThresholds.estimate(
-        imu, gravity_mps2=g, min_duration_s=min_rest_s)
     wins = detect_rest_windows(imu, thresholds=th)
     rest = next(
         (w for w in wins if w[0] >= impact_end and (t[w[1] - 1] - t[w[0]]) >= min_rest_s * NS_PER_S),

@@ -84,6 +84,9 @@ _GL_W = np.array([5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0])
 # intervals processed per vectorised chunk (keeps the temporaries in cache)
 _CHUNK = 32768
 
+# an interval this many times longer than the other spacings of its stencil is bridged linearly
+GAP_LINEAR_RATIO = 4.0
+
 
 # ----------------------------------------------------------------------------------------------
 # data types
@@ -282,6 +285,39 @@ def _coning(A: list[np.ndarray], hp: list[np.ndarray]) -> np.ndarray:
     return 0.0 if out is None else out  # a constant rate (one coefficient) cones nothing
 
 
+def _linear_across_gaps(M: list[list[np.ndarray]], x: list[np.ndarray], h: np.ndarray, pos: np.ndarray) -> None:
+    """Make the interpolant of a *gap* interval the straight line between its two end samples.
+
+    A gap is an interval longer than :data:`GAP_LINEAR_RATIO` times the shortest other spacing of
+    its stencil.  The cubic through nodes 5 ms apart on both sides of a 5 s hole takes its slopes
+    from the noise across 5 ms and swings far outside the data over the hole (measured: 112 deg of
+    attitude error and 175 m/s after a 5 s gap in static data); a line is the honest bridge.
+    ``M`` (the Lagrange basis, monomials of tau) is changed in place for those intervals only, and
+    the decision depends only on the stencil's stamps, so block splitting does not change it.
+    ``pos`` (n,) is the node index of the interval start within its stencil.
+    """
+    m = len(x)
+    if m < 3:
+        return
+    others = None
+    for j in range(m - 1):
+        d = x[j + 1] - x[j]
+        d = np.where(j == pos, np.inf, d)
+        others = d if others is None else np.minimum(others, d)
+    gap = h > GAP_LINEAR_RATIO * others
+    if not np.any(gap):
+        return
+    inv_h = 1.0 / h[gap]
+    p = pos[gap]
+    for i in range(m):
+        for j in range(m):
+            M[i][j] = M[i][j].copy()
+            M[i][j][gap] = 0.0
+    for j in range(m):
+        M[0][j][gap] = np.where(p == j, 1.0, 0.0)
+        M[1][j][gap] = np.where(p == j, -inv_h, np.where(p + 1 == j, inv_h, 0.0))
+
+
 def _nodes(buf: np.ndarray, s: np.ndarray, m: int) -> list[np.ndarray]:
     """Node values buf[s + j] for j < m as contiguous component-major (c, n) arrays (one
     transposed copy and slices when the stencils are consecutive, as they are away from the ends
@@ -318,6 +354,8 @@ def _intervals(t_ns, w, f, k, s, m, kind, coning, nav_force):
         h = (t_ns[k + 1] - tk).astype(np.float64) * (1.0 / NS_PER_S)
         x = [(t_ns[s + j] - tk).astype(np.float64) * (1.0 / NS_PER_S) for j in range(m)]  # exact ns
     M = _basis(x)
+    if isinstance(h, np.ndarray):  # (uniform stamps -- the scalar path -- have no gaps)
+        _linear_across_gaps(M, x, h, k - s)
     hp = _powers(h, 2 * m)
     out: dict[str, np.ndarray] = {"h": np.broadcast_to(h, (n,))}
     if kind == "rates":

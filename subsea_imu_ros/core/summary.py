@@ -3,8 +3,9 @@ algorithms.
 
 Pipeline of :func:`compute_launch_summary` (every step is a core function of its own):
 
-1. input checks (finite samples, increasing stamps) and, if given, the bench calibration
-   ``calibration.apply(imu, temperature)``;
+1. sample quality (:mod:`.quality`): non-finite samples and samples whose stamp is not later than
+   every earlier one are dropped, every fault is counted (``quality`` in the JSON) and explained in
+   ``warnings``; then, if given, the bench calibration ``calibration.apply(imu, temperature)``;
 2. :func:`~.segments.segment_launch` (hang, release, impact, rest);
 3. :func:`~.inrun_bias.estimate_inrun_biases` from the hang and rest windows;
 4. Algorithm I (:func:`~.geometric.algorithm_one`) without the in-run correction -> ``uncorrected``
@@ -34,6 +35,7 @@ from .errors import ConfigError, DataError
 from .frames import C_ENU_NED, NS_PER_S, STANDARD_GRAVITY_MPS2
 from .geometric import MIN_INCLINATION_FOR_AZIMUTH_DEG, GeometricResult, algorithm_one
 from .inrun_bias import InRunBiases, estimate_inrun_biases
+from .quality import GAP_FACTOR, MIN_SATURATION_RUN, QualityReport, clean_samples, quality_warnings
 from .segments import LaunchSegments, segment_launch
 from .types import ImuSamples, TemperatureSamples
 
@@ -49,10 +51,7 @@ __all__ = [
 ]
 
 SUMMARY_SCHEMA = "subsea_imu_ros/launch_summary/1"
-GAP_FACTOR = 1.5  # a step longer than this many median sample periods is a gap
-SATURATION_MIN_RUN = 3  # samples in a row pinned at a channel's extreme value
-_SAT_MIN_GYRO_RADPS = 1.0  # extremes below these are not treated as a sensor limit
-_SAT_MIN_ACCEL_MPS2 = 2.0 * STANDARD_GRAVITY_MPS2
+SATURATION_MIN_RUN = MIN_SATURATION_RUN  # (names kept; the definitions live in core.quality)
 
 
 @dataclass(frozen=True)
@@ -147,32 +146,13 @@ class SummaryContext:
     corrected: GeometricResult
     uncorrected: GeometricResult
     strapdown: StrapdownResult
+    quality: QualityReport  # of ``raw`` (core.quality)
 
 
-def _warn_gaps(ctx: SummaryContext) -> Iterable[str]:
-    dt = np.diff(ctx.raw.t_ns)
-    med = float(np.median(dt))
-    gaps = np.flatnonzero(dt > GAP_FACTOR * med)
-    if gaps.size:
-        k = int(gaps[np.argmax(dt[gaps])])
-        yield (f"{gaps.size} gap(s) in the sample stream (largest {dt[k] / NS_PER_S:.3f} s at "
-               f"t={ctx.raw.t_ns[k] / NS_PER_S:.3f} s; median period {med / NS_PER_S:.4f} s)")
-
-
-def _warn_saturation(ctx: SummaryContext) -> Iterable[str]:
-    for name, data, floor, unit in (("gyro", ctx.raw.omega_b, _SAT_MIN_GYRO_RADPS, "rad/s"),
-                                    ("accelerometer", ctx.raw.f_b, _SAT_MIN_ACCEL_MPS2, "m/s^2")):
-        for ax in range(3):
-            x = data[:, ax]
-            for ext in (x.max(), x.min()):
-                if abs(ext) < floor:
-                    continue
-                pinned = np.concatenate([[0], (x == ext).astype(np.int8), [0]])
-                d = np.diff(pinned)
-                runs = np.flatnonzero(d == -1) - np.flatnonzero(d == 1)
-                if runs.size and runs.max() >= SATURATION_MIN_RUN:
-                    yield (f"possible {name} saturation on axis {'xyz'[ax]}: {int(runs.sum())} samples "
-                           f"pinned at {ext:.4g} {unit}")
+def _warn_quality(ctx: SummaryContext) -> Iterable[str]:
+    """NaN/Inf, duplicate and backward stamps, gaps, rate changes, saturation (core.quality), each
+    naming the launch phase it falls in and the results it affects."""
+    yield from quality_warnings(ctx.quality, ctx.segments)
 
 
 def _warn_results(ctx: SummaryContext) -> Iterable[str]:
@@ -180,7 +160,7 @@ def _warn_results(ctx: SummaryContext) -> Iterable[str]:
     yield from ctx.biases.warnings
 
 
-WARNING_CHECKS: list[Callable[[SummaryContext], Iterable[str]]] = [_warn_gaps, _warn_saturation, _warn_results]
+WARNING_CHECKS: list[Callable[[SummaryContext], Iterable[str]]] = [_warn_quality, _warn_results]
 
 
 # -- assembly -------------------------------------------------------------------------------------
@@ -201,11 +181,19 @@ def _json_safe(x):
     return x
 
 
-def _check_input(imu: ImuSamples) -> None:
+def _clean_input(imu: ImuSamples) -> tuple[ImuSamples, QualityReport]:
+    """The usable samples (core.quality.clean_samples) and the quality report of ``imu``."""
     if not isinstance(imu, ImuSamples):
         raise DataError("expected ImuSamples")
-    if len(imu) < 10:
-        raise DataError(f"too few IMU samples for a launch summary: {len(imu)}")
+    usable, report = clean_samples(imu)
+    if report.usable < 10:
+        raise DataError(f"too few usable IMU samples for a launch summary: {report.usable} of {report.samples} "
+                        f"({'; '.join(report.warnings) or 'no problems found'})")
+    return usable, report
+
+
+def _check_input(imu: ImuSamples) -> None:
+    """Samples that must already be clean (after the bench calibration): finite, increasing."""
     bad = ~(np.isfinite(imu.omega_b).all(axis=1) & np.isfinite(imu.f_b).all(axis=1))
     if bad.any():
         k = int(np.flatnonzero(bad)[0])
@@ -244,8 +232,8 @@ def compute_launch_summary(
         raise ConfigError("initial_azimuth_deg must be finite")
     if not (math.isfinite(gravity_mps2) and 9.0 < gravity_mps2 < 10.5):
         raise ConfigError(f"gravity_mps2 must be a plausible gravity (9..10.5 m/s^2), got {gravity_mps2}")
-    _check_input(imu)
     raw = imu
+    imu, quality = _clean_input(raw)
     if calibration is not None:
         imu = calibration.apply(imu, temperature_c=temperature)
         _check_input(imu)
@@ -257,7 +245,7 @@ def compute_launch_summary(
     sd = algorithm_two(imu, seg, biases, initial_azimuth_deg=initial_azimuth_deg,
                        gravity_mps2=gravity_mps2, nav_frame=nav_frame)
     ctx = SummaryContext(raw=raw, imu=imu, segments=seg, biases=biases, corrected=cor, uncorrected=unc,
-                         strapdown=sd)
+                         strapdown=sd, quality=quality)
     warnings: list[str] = []
     for check in WARNING_CHECKS:
         for w in check(ctx):
@@ -283,5 +271,6 @@ def compute_launch_summary(
         "calibrated": calibration is not None,
         "in_run_biases": biases.to_dict(),
         "phases": seg.to_dict(),
+        "quality": quality.to_dict(),
     }
     return _json_safe(out)
