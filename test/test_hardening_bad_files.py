@@ -16,6 +16,15 @@ from _bad_inputs import BAD_BAGS, assert_one_line_error, bad_bag, good_bags, run
 # Bag commands and how to call them on a bag ({bag}, {out} are filled in); registered as they land.
 BAG_COMMANDS = {
     "info": ("info", "{bag}"),
+    "summary": ("summary", "{bag}", "--json"),
+    "allan": ("allan", "{bag}", "--json"),
+    "calibrate": ("calibrate", "{bag}", "-o", "{out}.yaml"),  # each bad bag gets a valid reference.json
+}
+# per-command wording where it differs from REASONS (the reason must still be the right one)
+COMMAND_REASONS = {
+    ("calibrate", "missing"): "cannot read bench reference .*does_not_exist: No such file",
+    ("calibrate", "empty_imu_topic"): "fewer than 2 IMU samples",
+    ("calibrate", "empty_dir"): "cannot read bench reference .*empty/reference.json: No such file",
 }
 # what `info` (a description, not a computation) does with bags that open but hold no usable Imu data
 INFO_DESCRIBES = {"empty_imu_topic", "imu_topic_of_wrong_type"}
@@ -26,8 +35,8 @@ REASONS = {
     "dir_without_metadata": "has no metadata.yaml",
     "truncated_mcap": "cannot (open|read) bag|is damaged",
     "corrupt_sqlite3": "cannot (open|read) bag|is damaged",
-    "ros1_cut_in_half": "cannot (open|read) bag|is damaged",
-    "empty_imu_topic": "no samples|too few|empty|0 samples|no Imu",
+    "ros1_cut_in_half": "cannot (open|read) bag|is damaged|bench reference .* is not a UTF-8 text",
+    "empty_imu_topic": "no IMU samples|too few usable IMU samples.*0 of 0",
     "imu_topic_of_wrong_type": r"no sensor_msgs/msg/Imu topic .* /imu/data_raw \(std_msgs/msg/String\)",
 }
 
@@ -61,13 +70,51 @@ def _csv_rows(n: int = 200) -> list[str]:
     return [f"{i / 100:.2f},0.01,-0.02,0.03,-1.0,0.001,0.002" for i in range(n)]
 
 
+CAL_CASES = {
+    # name: (how to damage the valid YAML text, reason)
+    "missing_field": (lambda t: t.replace("  bias_mps2:", "  bias_mps2_renamed:"), "unknown field|missing field"),
+    "missing_section": (lambda t: t.split("gyroscope:")[0], "missing field '(gyroscope|temperature|noise)'"),
+    "extra_field": (lambda t: t + "colour: blue\n", "unknown field 'colour'"),
+    "wrong_type_string": (lambda t: t.replace("schema: subsea_imu_ros/calibration/1", "schema: 7"), "schema"),
+    "wrong_type_matrix": (lambda t: _replace_first_matrix(t), "matrix"),
+    "not_yaml": (lambda t: "accelerometer: [1, 2\n", "not valid YAML"),
+    "python_tag": (lambda t: "!!python/object/apply:os.system ['echo PWNED']\n", "not valid YAML|not a calibration"),
+    "empty_file": (lambda t: "", "not a calibration file|empty"),
+}
+
+
+def _replace_first_matrix(text: str) -> str:
+    import yaml
+
+    doc = yaml.safe_load(text)
+    doc["accelerometer"]["matrix"] = "identity"
+    return yaml.safe_dump(doc)
+
+
+def _valid_calibration_text(path: Path) -> str:
+    from subsea_imu_ros.core.calibration import ImuCalibration, save_calibration
+
+    save_calibration(ImuCalibration.identity(), path)
+    return path.read_text()
+
+
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
     root = tmp_path_factory.mktemp("bad_files")
+    from subsea_imu_ros.core.bench_reference import write_reference
+    from subsea_imu_ros.core.simulate import simulate_session
+
+    reference = simulate_session("static").reference
+    valid = _valid_calibration_text(root / "valid.yaml")
+    for name, (damage, _) in CAL_CASES.items():
+        (root / f"cal_{name}.yaml").write_text(damage(valid))
     for name, (header, rows, _) in CSV_CASES.items():
         body = _csv_rows() if rows is None else rows
         (root / f"{name}.csv").write_text("\n".join([header, *body]) + "\n")
     bags = {kind: bad_bag(kind, root / kind) for kind in BAD_BAGS}
+    for bag in bags.values():
+        if bag.is_dir() and any(bag.iterdir()):  # (the empty directory stays empty)
+            write_reference(reference, bag)
     good = good_bags(root / "good")["mcap"]
     jobs: dict[tuple, tuple[str, ...]] = {}
     for cmd, template in BAG_COMMANDS.items():
@@ -77,6 +124,9 @@ def results(tmp_path_factory):
     jobs[("info", "imu_topic_of_wrong_type", "json")] = ("info", str(bags["imu_topic_of_wrong_type"]), "--json")
     jobs[("info", "imu_topic_of_wrong_type", "topic")] = (
         "info", str(bags["imu_topic_of_wrong_type"]), "--topic", "imu/data_raw")
+    for name in CAL_CASES:
+        jobs[("calibration", name)] = ("summary", str(good), "--calibration", str(root / f"cal_{name}.yaml"))
+    jobs[("calibration", "missing_file")] = ("summary", str(good), "--calibration", str(root / "nope.yaml"))
     for name in CSV_CASES:
         jobs[("import", name)] = ("import", str(root / f"{name}.csv"), "-o", str(root / f"bag_{name}"))
     jobs[("import", "missing_csv")] = ("import", str(root / "nope.csv"), "-o", str(root / "bag_nope"))
@@ -94,7 +144,7 @@ CASES = [(cmd, kind) for cmd in BAG_COMMANDS for kind in BAD_BAGS
 
 @pytest.mark.parametrize(("command", "kind"), CASES)
 def test_bad_bag_gives_one_error_line_and_exit_1(results, command, kind):
-    assert_one_line_error(results[(command, kind)], 1, REASONS[kind])
+    assert_one_line_error(results[(command, kind)], 1, COMMAND_REASONS.get((command, kind), REASONS[kind]))
 
 
 def test_info_describes_an_empty_imu_topic_as_zero_samples(results):
@@ -111,6 +161,12 @@ def test_info_names_the_wrong_type_of_the_imu_topic(results):
     assert "/imu/data_raw (std_msgs/msg/String)" in info["imu_selection_error"]
     assert_one_line_error(results[("info", "imu_topic_of_wrong_type", "topic")], 1,
                           "is std_msgs/msg/String, not sensor_msgs/msg/Imu")
+
+
+@pytest.mark.parametrize("case", [*CAL_CASES, "missing_file"])
+def test_bad_calibration_file_gives_one_error_line_and_exit_1(results, case):
+    reason = CAL_CASES[case][1] if case in CAL_CASES else "calibration file not found"
+    assert_one_line_error(results[("calibration", case)], 1, reason)
 
 
 @pytest.mark.parametrize("case", list(CSV_CASES))

@@ -219,13 +219,18 @@ def read_reference(path) -> BenchReference:
     if p.is_dir():
         p = p / "reference.json"
     try:
-        text = p.read_text()
+        text = p.read_text(encoding="utf-8")
     except OSError as err:
         raise CalibrationError(f"cannot read bench reference {p}: {err.strerror or err}") from err
+    except UnicodeDecodeError as err:  # e.g. a bag file given where its directory was meant
+        raise CalibrationError(f"bench reference {p} is not a UTF-8 text (JSON) file: {err.reason} at byte "
+                               f"{err.start}") from err
     try:
         obj = json.loads(text)
     except json.JSONDecodeError as err:
         raise CalibrationError(f"bench reference {p} is not valid JSON: {err.msg} (line {err.lineno})") from err
+    except RecursionError as err:
+        raise CalibrationError(f"bench reference {p} is nested too deeply to be a reference") from err
     return BenchReference.from_json(obj)
 
 
