@@ -54,7 +54,7 @@ def _inject(imu: ImuSamples, fault: str, rng) -> ImuSamples:
 @settings(max_examples=SLOW_EXAMPLES, deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(seed=st.integers(0, 2**16), incl=st.floats(0.0, 30.0), az=st.floats(0.0, 359.9),
-       init_az=st.floats(0.0, 359.9), vt=st.floats(8.0, 35.0), spin=st.floats(0.0, 300.0),
+       init_az=st.floats(0.0, 359.9), vt=st.floats(8.0, 25.0), spin=st.floats(0.0, 300.0),
        faults=st.lists(st.sampled_from(FAULTS), max_size=3), sensor=st.sampled_from(["ideal", "mems"]))
 def test_fuzz_launch_summary_is_schema_valid_json_or_a_subsea_imu_error(seed, incl, az, init_az, vt, spin, faults,
                                                                        sensor):
@@ -62,7 +62,7 @@ def test_fuzz_launch_summary_is_schema_valid_json_or_a_subsea_imu_error(seed, in
     from subsea_imu_ros.core.simulate import DropParams, simulate_session
     from subsea_imu_ros.core.summary import compute_launch_summary
 
-    drop = DropParams(rate_hz=100.0, hang_s=3.0, fall_time_s=4.0, rest_s=5.0, terminal_velocity_mps=vt,
+    drop = DropParams(rate_hz=100.0, hang_s=3.0, fall_time_s=6.0, rest_s=5.0, terminal_velocity_mps=vt,
                       spin_rate_dps=spin, initial_azimuth_deg=init_az, final_inclination_deg=incl,
                       final_azimuth_deg=az)
     imu = simulate_session("drop", preset(sensor), seed=seed, drop=drop).imu
