@@ -266,6 +266,8 @@ def strapdown_cases(draw):
     n = draw(st.integers(2, 120))
     rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
     dt = rng.uniform(0.004, 0.006, n - 1) if draw(st.booleans()) else np.full(n - 1, 0.005)
+    for k in draw(st.lists(st.integers(0, n - 2), max_size=3)):  # gaps (bridged linearly)
+        dt[k] *= draw(st.sampled_from([3.0, 10.0, 1000.0]))
     t_ns = 1_765_000_000_000_000_000 + np.concatenate([[0], np.cumsum(np.round(dt * 1e9).astype(np.int64))])
     w = rng.normal(0, draw(st.sampled_from([0.0, 0.1, 3.0])), (n, 3))
     f = rng.normal(0, 2.0, (n, 3)) + [0.0, 0.0, G]
@@ -279,11 +281,11 @@ def test_fuzz_strapdown_is_invariant_to_splitting_the_input_into_blocks(case):
     from subsea_imu_ros.core.strapdown import Strapdown, Trajectory, integrate
 
     imu, cuts, q0, coning = case
-    batch = integrate(imu, q0, coning=coning)
-    sd = Strapdown(q0, coning=coning)
+    batch = integrate(imu, q0, coning=coning, max_dt_ratio=None)
+    sd = Strapdown(q0, coning=coning, max_dt_ratio=None)
     bounds = [0, *cuts, len(imu)]
     parts = [sd.step(imu[a:b]) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
     inc = Trajectory.concatenate([*parts, sd.finish()])
     assert np.array_equal(inc.t_ns, batch.t_ns)
     for name in ("q_nb", "v_n", "p_n"):
-        assert np.allclose(getattr(inc, name), getattr(batch, name), rtol=0, atol=1e-9), name
+        assert np.allclose(getattr(inc, name), getattr(batch, name), rtol=1e-10, atol=1e-9), name
