@@ -165,3 +165,39 @@ def test_bad_options_are_config_errors():
         check_samples(_static(10), gap_factor=1.0)
     with pytest.raises(ConfigError, match="accel_limit_mps2 must be a positive number"):
         check_samples(_static(10), accel_limit_mps2=-3.0)
+
+
+def _faulty_stream(seed=5):
+    imu = _static(3000)
+    rng = np.random.default_rng(seed)
+    t, w, f = imu.t_ns.copy(), imu.omega_b.copy(), imu.f_b.copy()
+    w[rng.integers(0, 3000, 7), 1] = np.nan
+    f[rng.integers(0, 3000, 3), 0] = np.inf
+    for k in rng.integers(1, 2999, 5):
+        t[k] = t[k - 1]  # duplicates
+    for k in rng.integers(1, 2999, 4):
+        t[k] = t[k - 1] - 3_000_000  # backwards
+    keep = np.ones(3000, bool)
+    keep[1500:1520] = False  # a 0.21 s gap
+    return ImuSamples(t, w, f)[keep]
+
+
+@pytest.mark.parametrize("blocks", [1, 7, 333, 10_000])
+def test_streaming_filter_keeps_exactly_what_clean_samples_keeps_for_any_blocking(blocks):
+    from subsea_imu_ros.core.quality import SampleFilter
+
+    imu = _faulty_stream()
+    cleaned, rep = clean_samples(imu)
+    sf = SampleFilter()
+    parts = [sf.filter(imu[i:i + blocks]) for i in range(0, len(imu), blocks)]
+    out = ImuSamples.concatenate(parts)
+    assert np.array_equal(out.t_ns, cleaned.t_ns) and np.array_equal(out.f_b, cleaned.f_b)
+    assert sf.nonfinite == rep.nonfinite and sf.duplicates + sf.backwards == rep.out_of_order_dropped
+    # holes left by dropped samples are (short) gaps too, as in the batch report
+    assert sf.accepted == rep.usable and sf.gaps == len(rep.gaps) >= 10
+    assert max(g.duration_ns for g in rep.gaps) == pytest.approx(0.21e9, abs=0.011e9)
+    # and one message at a time
+    sf1 = SampleFilter()
+    kept = [i for i in range(len(imu)) if sf1.accept(imu.t_ns[i], imu.omega_b[i], imu.f_b[i])]
+    assert np.array_equal(imu.t_ns[kept], cleaned.t_ns)
+    assert (sf1.nonfinite, sf1.duplicates, sf1.backwards, sf1.gaps) == (sf.nonfinite, sf.duplicates, sf.backwards, sf.gaps)

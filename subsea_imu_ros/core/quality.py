@@ -11,6 +11,10 @@ Interface (small on purpose):
   backwards; the first of equal stamps is kept).  What remains has strictly increasing stamps, so
   every algorithm's ``dt`` (from the stamps) stays positive; removed samples become short gaps
   that the integrators bridge (the trapezoid / rate reconstruction spans the longer interval);
+* :class:`SampleFilter` -- the same cleaning for a stream (the nodes): ``accept(t_ns, omega_b,
+  f_b) -> bool`` per message or ``filter(block) -> ImuSamples`` per block, with running counts
+  (``nonfinite``, ``duplicates``, ``backwards``, ``gaps``); feeding a record in any blocks keeps
+  exactly the samples :func:`clean_samples` keeps;
 * :func:`quality_warnings` ``(report, segments=None) -> list[str]`` -- one plain sentence per
   problem, saying what it does to the results; with the launch segments the sentence names the
   phase (a saturated accelerometer during the impact clips the deceleration, a gap during the fall
@@ -55,6 +59,7 @@ __all__ = [
     "check_samples",
     "clean_samples",
     "quality_warnings",
+    "SampleFilter",
 ]
 
 GAP_FACTOR = 1.5
@@ -406,3 +411,97 @@ def quality_warnings(report: QualityReport, segments=None) -> list[str]:
                    f"t={rc.t_ns / NS_PER_S:.3f} s (every step uses its own stamps)")
     out += _saturation_sentences(report, segments)
     return out
+
+
+# -- streaming ------------------------------------------------------------------------------------
+class SampleFilter:
+    """Streaming :func:`clean_samples` for nodes: drops non-finite samples and samples whose stamp
+    is not later than every earlier accepted stamp, and counts what it dropped.
+
+    Gaps are counted against a running reference interval: the median of the first
+    ``reference_intervals`` accepted intervals (fixed afterwards, so the count does not depend on
+    how the stream is blocked); an interval longer than ``gap_factor`` times it is a gap (it is
+    *not* dropped -- the integrators bridge it).  ``last_gap_s`` is the latest one's length.
+
+    Attributes (counts since construction or :meth:`reset`): ``accepted``, ``nonfinite``,
+    ``duplicates`` (stamp equal to the latest accepted), ``backwards`` (earlier than it), ``gaps``.
+    """
+
+    def __init__(self, gap_factor: float = GAP_FACTOR, reference_intervals: int = 64) -> None:
+        if not gap_factor > 1.0:
+            from .errors import ConfigError
+
+            raise ConfigError(f"gap_factor must be > 1, got {gap_factor}")
+        self.gap_factor = float(gap_factor)
+        self.reference_intervals = int(reference_intervals)
+        self.reset()
+
+    def reset(self) -> None:
+        self.accepted = self.nonfinite = self.duplicates = self.backwards = self.gaps = 0
+        self.last_t_ns: int | None = None
+        self.last_gap_s: float | None = None
+        self.reference_interval_ns: int | None = None
+        self._ref: list[int] = []
+
+    def _interval(self, dt: int) -> None:
+        if self.reference_interval_ns is None:
+            self._ref.append(dt)
+            if len(self._ref) >= self.reference_intervals:
+                self.reference_interval_ns = int(np.median(self._ref))
+                self._ref = []
+            return
+        if dt > self.gap_factor * self.reference_interval_ns:
+            self.gaps += 1
+            self.last_gap_s = dt / NS_PER_S
+
+    def accept(self, t_ns: int, omega_b, f_b) -> bool:
+        """One sample: True if it is usable (then it counts as the latest), False if dropped."""
+        if not (np.all(np.isfinite(omega_b)) and np.all(np.isfinite(f_b))):
+            self.nonfinite += 1
+            return False
+        t_ns = int(t_ns)
+        last = self.last_t_ns
+        if last is not None and t_ns <= last:
+            if t_ns == last:
+                self.duplicates += 1
+            else:
+                self.backwards += 1
+            return False
+        if last is not None:
+            self._interval(t_ns - last)
+        self.last_t_ns = t_ns
+        self.accepted += 1
+        return True
+
+    def filter(self, block: ImuSamples) -> ImuSamples:
+        """The usable samples of ``block`` (the same object when all are usable)."""
+        n = len(block)
+        if n == 0:
+            return block
+        finite = np.isfinite(block.omega_b).all(axis=1) & np.isfinite(block.f_b).all(axis=1)
+        t = block.t_ns
+        prev = np.int64(np.iinfo(np.int64).min if self.last_t_ns is None else self.last_t_ns)
+        # running maximum of the accepted stamps before each sample (non-finite ones do not count)
+        tf = np.where(finite, t, np.iinfo(np.int64).min)
+        run_max = np.maximum.accumulate(np.concatenate([[prev], tf]))[:-1]
+        keep = finite & (t > run_max)
+        later_bad = finite & ~keep
+        self.nonfinite += int(n - finite.sum())
+        self.duplicates += int(np.count_nonzero(later_bad & (t == run_max)))
+        self.backwards += int(np.count_nonzero(later_bad & (t < run_max)))
+        kept_t = t[keep]
+        if kept_t.size:
+            dts = np.diff(kept_t) if self.last_t_ns is None else np.diff(np.concatenate([[self.last_t_ns], kept_t]))
+            k = 0
+            while self.reference_interval_ns is None and k < dts.size:  # fill the reference first
+                self._interval(int(dts[k]))
+                k += 1
+            rest = dts[k:]
+            if rest.size:
+                big = rest[rest > self.gap_factor * self.reference_interval_ns]
+                self.gaps += int(big.size)
+                if big.size:
+                    self.last_gap_s = int(big[-1]) / NS_PER_S
+            self.last_t_ns = int(kept_t[-1])
+            self.accepted += int(kept_t.size)
+        return block if keep.all() else block[keep]
