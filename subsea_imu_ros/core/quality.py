@@ -418,9 +418,9 @@ class SampleFilter:
     """Streaming :func:`clean_samples` for nodes: drops non-finite samples and samples whose stamp
     is not later than every earlier accepted stamp, and counts what it dropped.
 
-    Gaps are counted against a running reference interval: the median of the first
-    ``reference_intervals`` accepted intervals (fixed afterwards, so the count does not depend on
-    how the stream is blocked); an interval longer than ``gap_factor`` times it is a gap (it is
+    Gaps are counted against a reference interval: the median of the first ``reference_intervals``
+    accepted intervals (fixed afterwards, so the count does not depend on how the stream is
+    blocked; gaps among those first intervals are counted once it is known); an interval longer than ``gap_factor`` times it is a gap (it is
     *not* dropped -- the integrators bridge it).  ``last_gap_s`` is the latest one's length.
 
     Attributes (counts since construction or :meth:`reset`): ``accepted``, ``nonfinite``,
@@ -447,7 +447,11 @@ class SampleFilter:
         if self.reference_interval_ns is None:
             self._ref.append(dt)
             if len(self._ref) >= self.reference_intervals:
-                self.reference_interval_ns = int(np.median(self._ref))
+                self.reference_interval_ns = ref = int(np.median(self._ref))
+                big = [d for d in self._ref if d > self.gap_factor * ref]  # gaps among the first ones
+                self.gaps += len(big)
+                if big:
+                    self.last_gap_s = big[-1] / NS_PER_S
                 self._ref = []
             return
         if dt > self.gap_factor * self.reference_interval_ns:
