@@ -627,7 +627,55 @@ class ImuBagReader:
                 yield _imu_from_f8(d.t_ns[a:b], d.f8[a:b], frame)
 
     def read_all(self) -> ImuSamples:
-        """The whole Imu topic as one ImuSamples (raises DataError if frame_id changes)."""
+        """The whole Imu topic as one ImuSamples (raises DataError if frame_id changes).
+
+        Memory: decoded 16384 messages at a time into preallocated stamp / rate / force arrays
+        (56 B per sample; a 1 h, 200 Hz topic: 40 MB).  Covariances and orientation that are the
+        same on every message (no orientation, a fixed noise model -- the usual raw stream) are
+        kept once and returned as read-only broadcast arrays; a topic where they vary is read
+        again keeping all 37 fields.  Either way the values equal decoding everything at once.
+        """
+        n_max = int(self.message_count)
+        t = np.empty(n_max, np.int64)
+        w = np.empty((n_max, 3))
+        f = np.empty((n_max, 3))
+        k = 0
+        names: set[str] = set()
+        const = None  # the 37 fields' constant columns (orientation + its cov, both covariances)
+        cols = np.r_[0:13, 16:25, 28:37]
+        for d in self._decoded_blocks(16384):
+            f8 = d.f8
+            m = f8.shape[0]
+            row = f8[0, cols]
+            if k + m > n_max or not np.array_equal(f8[:, cols], np.broadcast_to(row, (m, cols.size))) or (
+                    const is not None and not np.array_equal(row, const)):
+                return self._read_all_fields()
+            const = row.copy()
+            names.update(r[2] for r in _frame_runs(d.strings[0]))
+            t[k:k + m] = d.t_ns
+            w[k:k + m] = f8[:, 13:16]
+            f[k:k + m] = f8[:, 25:28]
+            k += m
+        if k == 0:
+            return ImuSamples.empty()
+        if len(names) > 1:
+            raise DataError(f"{self.topic} changes frame_id ({', '.join(sorted(names))}); read it with iter_blocks")
+        if k < n_max:
+            t, w, f = t[:k].copy(), w[:k].copy(), f[:k].copy()
+        full = np.zeros(37)
+        full[cols] = const
+
+        def fixed(a: np.ndarray, shape: tuple[int, ...]):
+            return None if not np.any(a) else np.broadcast_to(a.reshape(shape), (k, *shape))
+
+        orientation = orientation_cov = None
+        if full[4] != -1.0:
+            orientation = np.broadcast_to(full[0:4], (k, 4))
+            orientation_cov = fixed(full[4:13], (3, 3))
+        return ImuSamples(t, w, f, omega_cov=fixed(full[16:25], (3, 3)), f_cov=fixed(full[28:37], (3, 3)),
+                          orientation_xyzw=orientation, orientation_cov=orientation_cov, frame_id=names.pop())
+
+    def _read_all_fields(self) -> ImuSamples:
         parts = list(self._decoded_blocks(65536))
         if not parts:
             return ImuSamples.empty()

@@ -100,3 +100,34 @@ def test_hang_window_for_levelling_starts_after_a_gap_in_the_hang():
     seg = segment_launch(holed)
     assert holed.t_s[seg.hang[0]] >= holed.t_s[i0]  # after the hole
     assert seg.release_time == pytest.approx(segment_launch(imu).release_time, abs=0.02)
+
+
+def test_read_all_keeps_constant_covariances_once_and_equals_the_full_decode(tmp_path):
+    from subsea_imu_ros import bagio
+
+    n = 40_000
+    rng = np.random.default_rng(1)
+    cov = np.diag([1e-6, 2e-6, 3e-6])
+    imu = ImuSamples(T0 + np.arange(n) * 5_000_000, rng.normal(size=(n, 3)), rng.normal(size=(n, 3)),
+                     omega_cov=np.broadcast_to(cov, (n, 3, 3)), f_cov=np.broadcast_to(cov * 10, (n, 3, 3)))
+    path = bagio.write_imu_bag(tmp_path / "b", imu)
+    with bagio.ImuBagReader(path) as r:
+        fast = r.read_all()
+        full = r._read_all_fields()
+    for name in ("t_ns", "omega_b", "f_b", "omega_cov", "f_cov"):
+        assert np.array_equal(getattr(fast, name), getattr(full, name)), name
+    assert fast.orientation_xyzw is None and full.orientation_xyzw is None
+    assert fast.omega_cov.strides[0] == 0  # one 3x3 block, not n of them
+    # varying covariances: the full decode
+    var = imu.with_values(omega_cov=np.broadcast_to(cov, (n, 3, 3)) * rng.uniform(1, 2, (n, 1, 1)))
+    path2 = bagio.write_imu_bag(tmp_path / "c", var)
+    got = bagio.read_imu(path2)
+    assert np.array_equal(got.omega_cov, var.omega_cov) and got.omega_cov.strides[0] != 0
+
+
+def test_segmentation_windows_are_capped_so_a_long_wait_on_deck_does_not_enter_the_biases():
+    imu, truth = make_drop(seed=2, hang_s=150.0)
+    seg = segment_launch(imu)
+    hang_s = (imu.t_ns[seg.hang[1] - 1] - imu.t_ns[seg.hang[0]]) / 1e9
+    assert 59.0 < hang_s <= 60.0
+    assert seg.release_time == pytest.approx(truth["release_time"], abs=0.05)

@@ -153,10 +153,8 @@ class RestThresholds:
             raise DataError(f"record too short for rest detection: {len(imu)} samples < window {w}")
         # only windows that pass the absolute tests can be rest: a saturated (clipped, hence
         # noise-free) spin or a steady fall must not set the noise floor
-        gwin = _windows(imu.omega_b, w)
-        awin = _windows(imu.f_b, w)
-        g_mean = gwin.mean(axis=-1)
-        a_mean = awin.mean(axis=-1)
+        g_mean, g_var = _window_mean_var(imu.omega_b, w)
+        a_mean, a_var = _window_mean_var(imu.f_b, w)
         gravity = float(kw.get("gravity_mps2", STANDARD_GRAVITY_MPS2))
         ok = (np.linalg.norm(g_mean, axis=-1) <= kw.get("gyro_mean_max_radps", cls.gyro_mean_max_radps)) & (
             np.abs(np.linalg.norm(a_mean, axis=-1) - gravity) <= kw.get("accel_norm_tol_mps2", cls.accel_norm_tol_mps2))
@@ -164,8 +162,8 @@ class RestThresholds:
             gv = np.full(3, GYRO_SIGMA_CAP_RADPS**2)
             av = np.full(3, ACCEL_SIGMA_CAP_MPS2**2)
         else:
-            gvar = ((gwin[ok] - g_mean[ok][..., None]) ** 2).sum(axis=-1) / (w - 1)
-            avar = ((awin[ok] - a_mean[ok][..., None]) ** 2).sum(axis=-1) / (w - 1)
+            gvar = g_var[ok]
+            avar = a_var[ok]
             # the low percentile of white-noise window variances is q * sigma^2: undo that factor
             q = _chi2_ratio_quantile(w - 1)
             gv = np.percentile(gvar, _ESTIMATE_PERCENTILE, axis=0) / q
@@ -188,6 +186,27 @@ def _windows(x: np.ndarray, w: int) -> np.ndarray:
     return np.lib.stride_tricks.sliding_window_view(x, w, axis=0)
 
 
+# trailing windows evaluated per chunk: the (windows, 3, W) temporaries stay ~10 MB whatever the
+# record length (a 1 h, 200 Hz record in one go needed 1.7 GB per temporary)
+_WINDOW_CHUNK = 4096
+
+
+def _window_mean_var(x: np.ndarray, w: int) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and sample variance (ddof 1) of every trailing window of ``w`` rows of (n, 3) ``x``:
+    two (n - w + 1, 3) arrays.  Chunked over the windows; each window's arithmetic is the same
+    whatever the chunking, so the results do not depend on it."""
+    win = _windows(x, w)
+    nw = win.shape[0]
+    mean = np.empty((nw, x.shape[1]))
+    var = np.empty((nw, x.shape[1]))
+    for c in range(0, nw, _WINDOW_CHUNK):
+        part = win[c:c + _WINDOW_CHUNK]
+        m = part.mean(axis=-1)
+        mean[c:c + _WINDOW_CHUNK] = m
+        var[c:c + _WINDOW_CHUNK] = ((part - m[..., None]) ** 2).sum(axis=-1) / (w - 1)
+    return mean, var
+
+
 def window_variance_ratios(omega_b: np.ndarray, f_b: np.ndarray, th: RestThresholds):
     """Per-window statistics for trailing windows of (n, 3) gyro and accelerometer arrays.
 
@@ -195,12 +214,8 @@ def window_variance_ratios(omega_b: np.ndarray, f_b: np.ndarray, th: RestThresho
     ``(n - W + 1,)``; entry ``k`` belongs to the window ending at sample ``k + W - 1``.
     """
     w = th.window_samples
-    gwin = _windows(omega_b, w)
-    awin = _windows(f_b, w)
-    gmean = gwin.mean(axis=-1)
-    amean = awin.mean(axis=-1)
-    gvar = ((gwin - gmean[..., None]) ** 2).sum(axis=-1) / (w - 1)
-    avar = ((awin - amean[..., None]) ** 2).sum(axis=-1) / (w - 1)
+    gmean, gvar = _window_mean_var(omega_b, w)
+    amean, avar = _window_mean_var(f_b, w)
     gr = (gvar / th.gyro_var_radps2).max(axis=-1)
     ar = (avar / th.accel_var_mps2sq).max(axis=-1)
     return gr, ar, np.linalg.norm(gmean, axis=-1), np.abs(np.linalg.norm(amean, axis=-1) - th.gravity_mps2)

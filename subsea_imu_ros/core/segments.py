@@ -20,6 +20,11 @@ All times come from the header stamps.  Rules (each threshold is a keyword argum
 * **rest**: the first window of the shared rest detector (:mod:`.rest`) that starts after the
   impact spike and lasts ``>= min_rest_s`` (default 2 s); ringing after the impact is rejected by
   its variance tests and hysteresis.
+* **window length**: the hang and rest windows are at most ``max_window_s`` (default 60 s) long --
+  the last that much of the hang before the release, the first of the rest after the impact.  The
+  in-run biases and the levelling treat the sensor biases as constant from the hang to the rest,
+  which a MEMS part holds for tens of seconds, not over an hour of waiting on deck (measured: a
+  60 min hang gave a 60 deg "inclination" and 3.6 GB of memory before this cap).
 
 A missing phase raises :class:`SegmentationError` with the reason (no release, no hang before the
 release, no impact, no rest after the impact).
@@ -31,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import DataError, SegmentationError
+from .errors import ConfigError, DataError, SegmentationError
 from .frames import NS_PER_S, STANDARD_GRAVITY_MPS2
 from .rest import RestThresholds, detect_rest_windows
 from .types import ImuSamples
@@ -122,11 +127,14 @@ def segment_launch(
     impact_g: float = 1.5,
     onset_g: float = 1.1,
     min_rest_s: float = 2.0,
+    max_window_s: float = 60.0,
     smooth_s: float = 0.05,
     rest_thresholds: RestThresholds | None = None,
 ) -> LaunchSegments:
     """Find the launch phases in a recording (see the module docstring for the rules)."""
     n = len(imu)
+    if not max_window_s >= max(min_rest_s, min_hang_s):
+        raise ConfigError(f"max_window_s ({max_window_s}) must be at least min_rest_s and min_hang_s")
     if n < 10:
         raise DataError(f"too few samples to segment a launch: {n}")
     if not (np.all(np.isfinite(imu.omega_b)) and np.all(np.isfinite(imu.f_b))):
@@ -176,6 +184,8 @@ def segment_launch(
     release = min(release, release_cand)
     guard_end = int(np.searchsorted(t, t[release] - int(hang_guard_s * NS_PER_S), side="right"))
     hang = (h0, max(h0 + 1, min(guard_end, release)))
+    if t[hang[1] - 1] - t[hang[0]] > max_window_s * NS_PER_S:  # the last max_window_s of the hang
+        hang = (int(np.searchsorted(t, t[hang[1] - 1] - int(max_window_s * NS_PER_S), side="left")), hang[1])
     if t[hang[1] - 1] - t[hang[0]] < 0.5 * min_hang_ns:
         raise SegmentationError("hang window before the release is too short for levelling")
 
@@ -204,5 +214,7 @@ def segment_launch(
             f"no rest after the impact: no motionless window of >= {min_rest_s:g} s after "
             f"t={t[min(impact_end, n - 1)] / NS_PER_S:.3f} s (recording ended before the anchor came to rest?)"
         )
+    r0, r1 = int(rest[0]), int(rest[1])
+    r1 = min(r1, int(np.searchsorted(t, t[r0] + int(max_window_s * NS_PER_S), side="right")))
     return LaunchSegments(hang=hang, release=int(release), impact=int(impact),
-                          impact_end=int(impact_end), rest=(int(rest[0]), int(rest[1])), t_ns=t)
+                          impact_end=int(impact_end), rest=(r0, r1), t_ns=t)
