@@ -12,6 +12,10 @@ TRANSIENT_LOCAL subscription needs a TRANSIENT_LOCAL publisher; a VOLATILE one m
   this gives back-pressure, nothing is dropped -- the mode for bag replay at ``rate: 0``.
 * ``strapdown/path`` and the summary result topic are TRANSIENT_LOCAL (depth 1) so a late joiner
   gets the latest one.
+* Services (``launch_summary``, the reset/pause services) keep every pending request: the default
+  service profile is KEEP_LAST(10), so with more than 10 clients asking at once the extra requests
+  were overwritten before the node saw them and those clients waited forever (measured: 10 of 20
+  answered).  :func:`service_qos` is reliable, volatile, KEEP_ALL.
 * ``/clock`` is the usual clock profile (best effort would lose ticks under load; ROS 2's own
   ``ros2 bag play --clock`` publishes it reliable with a small depth).
 """
@@ -36,6 +40,7 @@ __all__ = [
     "latched_qos",
     "clock_qos",
     "odometry_qos",
+    "service_qos",
 ]
 
 IMU_QOS_CHOICES = ("sensor_data", "reliable")
@@ -104,6 +109,16 @@ def odometry_qos() -> QoSProfile:
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
         depth=100,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE,
+    )
+
+
+def service_qos() -> QoSProfile:
+    """Services: reliable, volatile, KEEP_ALL (no pending request is dropped, however many clients)."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_ALL,
+        depth=1000,
         reliability=ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.VOLATILE,
     )

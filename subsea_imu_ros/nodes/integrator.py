@@ -48,7 +48,7 @@ from ..core.frames import C_ENU_NED, NS_PER_S
 from ..core.rest import detect_rest_windows
 from ..core.strapdown import Strapdown, Trajectory, align
 from ..core.types import ImuSamples
-from ..qos import imu_subscription_qos, latched_qos, odometry_qos
+from ..qos import imu_subscription_qos, latched_qos, odometry_qos, service_qos
 from ._buffer import SampleBuffer
 from ._main import ExitRequest, run
 
@@ -85,7 +85,7 @@ class IntegratorNode(Node):
         self.corr_odom_pub = self.create_publisher(Odometry, "strapdown/corrected/odometry", latched_qos())
         self.corr_path_pub = self.create_publisher(Path, "strapdown/corrected/path", latched_qos())
         self.create_subscription(Imu, "imu/data_calibrated", self._on_imu, imu_subscription_qos(c.imu_qos))
-        self.create_service(Trigger, "~/reset", self._srv_reset)
+        self.create_service(Trigger, "~/reset", self._srv_reset, qos_profile=service_qos())
         self.add_on_set_parameters_callback(P.on_set(P.INTEGRATOR, self._apply_params))
         self.create_timer(c.flush_period, self._flush)
         self.create_timer(c.path_period, self._publish_path)

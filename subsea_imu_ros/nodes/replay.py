@@ -37,7 +37,7 @@ from ..bagio import ImuBagReader
 from ..conversions import Clock, Imu, Temperature, clock_msg
 from ..core.errors import ConfigError, SubseaImuError
 from ..core.frames import NS_PER_S
-from ..qos import clock_qos, imu_publisher_qos
+from ..qos import clock_qos, imu_publisher_qos, service_qos
 from ._main import ExitRequest, run
 
 __all__ = ["ReplayNode", "PacingStats", "main"]
@@ -82,9 +82,9 @@ class ReplayNode(Node):
         self._pubs = {r.topic: self.imu_pub}
         if r.temperature_topic:
             self._pubs[r.temperature_topic] = self.temp_pub
-        self.create_service(Trigger, "~/pause", self._srv_pause)
-        self.create_service(Trigger, "~/resume", self._srv_resume)
-        self.create_service(SetBool, "~/set_paused", self._srv_set_paused)
+        self.create_service(Trigger, "~/pause", self._srv_pause, qos_profile=service_qos())
+        self.create_service(Trigger, "~/resume", self._srv_resume, qos_profile=service_qos())
+        self.create_service(SetBool, "~/set_paused", self._srv_set_paused, qos_profile=service_qos())
         self.add_on_set_parameters_callback(P.on_set(P.REPLAY, self._apply_params))
 
         # playback state, shared with the thread under _cv

@@ -28,7 +28,7 @@ from std_srvs.srv import Trigger
 from .. import params as P
 from ..conversions import Imu, String, stamp_to_ns, string_msg
 from ..core.errors import SegmentationError, SubseaImuError
-from ..qos import imu_subscription_qos, latched_qos
+from ..qos import imu_subscription_qos, latched_qos, service_qos
 from ._buffer import SampleBuffer
 from ._main import ExitRequest, run
 
@@ -54,7 +54,7 @@ class SummaryNode(Node):
         self._next_check = 0.0
         self._warned_at = -math.inf
         self.create_subscription(Imu, "imu/data_calibrated", self._on_imu, imu_subscription_qos(self.cfg.imu_qos))
-        self.create_service(Trigger, "launch_summary", self._srv_summary)
+        self.create_service(Trigger, "launch_summary", self._srv_summary, qos_profile=service_qos())
         self.result_pub = self.create_publisher(String, RESULT_TOPIC, latched_qos()) if self.cfg.publish_result else None
         if self.result_pub is not None:
             self.create_timer(self.cfg.result_period, self._check_result)

@@ -1,0 +1,287 @@
+"""Issue 8 items 3 and 4 for the nodes: faults and load.
+
+Documented semantics (tested here):
+
+* **integrator killed and restarted** -- *reset*: a new integrator knows nothing of the old one's
+  state; it aligns again on the next motionless stretch and integrates from there.  The launch
+  summary does not depend on it (the summary node keeps its own record), so the next summary is
+  exactly the one of an undisturbed run.
+* **calibration node killed and restarted** -- *continue*: it is stateless apart from its file, so
+  the restarted node passes the stream on again; the samples missed while it was down are a gap in
+  the summary's record, reported in ``warnings`` (and ``quality``), and the headline numbers stay
+  those of the undisturbed run when the gap falls in the hang (the hang before it is not needed).
+* **replay killed mid-bag** -- the bag is opened read-only: it is byte-for-byte unchanged and plays
+  completely afterwards.
+* **incompatible QoS** -- reported on both sides by rclpy's QoS event callbacks (the nodes keep the
+  default ``incompatible_qos`` callbacks, which log "requesting incompatible QoS ... Last
+  incompatible policy: ...").
+* **20 concurrent service clients** all get the same, correct launch summary.  Two queues had to
+  be deep enough: the service's request queue (default KEEP_LAST(10): 10 of 20 requests were lost,
+  now ``qos.service_qos()``, KEEP_ALL), and -- when many clients share one process, whose response
+  readers each see every response -- the clients' own response queue (13 of 20 answered with the
+  default; mission software with many clients in one process should pass ``qos.service_qos()``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import io
+import json
+import signal
+import subprocess
+import threading
+import time
+
+import pytest
+from conftest import installed_executable
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from ros_fixtures import RosContext, short_drop, spin_until, write_session_bag
+from std_srvs.srv import Trigger
+
+from subsea_imu_ros.bagio import read_imu
+from subsea_imu_ros.cli import main as cli_main
+from subsea_imu_ros.conversions import Imu, Odometry, samples_to_imu_msgs
+from subsea_imu_ros.nodes.summary import SummaryNode
+from subsea_imu_ros.qos import imu_publisher_qos, service_qos
+
+pytestmark = pytest.mark.ros
+AZ = 30.0
+
+
+@pytest.fixture(scope="module")
+def drop_bag(tmp_path_factory):
+    # a long hang (12 s) so that a node restart during it leaves enough hang for levelling
+    session = short_drop(seed=21, hang_s=12.0)
+    return write_session_bag(session, tmp_path_factory.mktemp("hardening_nodes") / "drop")
+
+
+def cli_summary(bag) -> dict:
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert cli_main(["summary", str(bag), "--json", "--initial-azimuth-deg", str(AZ)]) == 0
+    return json.loads(out.getvalue())
+
+
+# -- processes ------------------------------------------------------------------------------------
+class Proc:
+    """An installed executable with its output drained by a thread (so pipes never fill)."""
+
+    def __init__(self, colcon_install, ros_env, name, *params):
+        args = [str(installed_executable(colcon_install, name)), "--ros-args"]
+        for p in params:
+            args += ["-p", p]
+        self.name = name
+        self.lines: list[str] = []
+        self.p = subprocess.Popen(args, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        self._t = threading.Thread(target=self._drain, daemon=True)
+        self._t.start()
+
+    def _drain(self):
+        for line in self.p.stdout:
+            self.lines.append(line)
+
+    @property
+    def out(self) -> str:
+        return "".join(self.lines)
+
+    def wait_for(self, needle: str, timeout_s: float = 60.0) -> None:
+        deadline = time.monotonic() + timeout_s
+        while needle not in self.out:
+            if time.monotonic() > deadline or (self.p.poll() is not None and needle not in self.out):
+                raise AssertionError(f"{self.name}: {needle!r} not seen within {timeout_s} s:\n{self.out}")
+            self._t.join(timeout=0.05)
+
+    def stop(self, sig=signal.SIGINT, timeout_s: float = 30.0) -> int:
+        if self.p.poll() is None:
+            self.p.send_signal(sig)
+        code = self.p.wait(timeout=timeout_s)
+        self._t.join(timeout=5)
+        return code
+
+
+READY = {"calibration": "no calibration_file: identity", "integrator": "waiting for",
+         "summary": "serving /launch_summary"}
+PARAMS = {"calibration": ("imu_qos:=reliable",), "integrator": ("imu_qos:=reliable", f"initial_azimuth_deg:={AZ}"),
+          "summary": ("imu_qos:=reliable", f"initial_azimuth_deg:={AZ}")}
+
+
+def start(colcon_install, ros_env, name, *extra) -> Proc:
+    p = Proc(colcon_install, ros_env, name, *PARAMS.get(name, ()), *extra)
+    if name in READY:
+        p.wait_for(READY[name])
+    return p
+
+
+def wait_subscribed(node, topic: str, count: int, ex, timeout_s=30.0):
+    assert spin_until(ex, lambda: node.count_subscribers(topic) >= count, timeout_s), (topic, count)
+
+
+def call_summary(ctx, timeout_s=30.0):
+    node = ctx.add(Node("hardening_client", context=ctx.context))
+    ex = SingleThreadedExecutor(context=ctx.context)
+    ex.add_node(node)
+    cli = node.create_client(Trigger, "/launch_summary")
+    assert spin_until(ex, cli.service_is_ready, timeout_s)
+    fut = cli.call_async(Trigger.Request())
+    assert spin_until(ex, fut.done, timeout_s)
+    return fut.result()
+
+
+@pytest.fixture
+def ctx():
+    c = RosContext()
+    yield c
+    c.close()
+
+
+def _kill_and_restart_during_replay(colcon_install, ros_env, drop_bag, victim, ctx, at_bag_s=3.0, rate=2.0):
+    """Run calibration, summary, integrator and replay; SIGKILL ``victim`` once the replay has been
+    playing for ``at_bag_s`` of bag time, start it again; return (summary response, procs)."""
+    procs = {name: start(colcon_install, ros_env, name) for name in ("summary", "integrator", "calibration")}
+    probe = ctx.add(Node("hardening_probe", context=ctx.context))
+    odom = []
+    probe.create_subscription(Odometry, "strapdown/odometry", odom.append, 100)
+    ex = SingleThreadedExecutor(context=ctx.context)
+    ex.add_node(probe)
+    wait_subscribed(probe, "imu/data_calibrated", 2, ex)
+    wait_subscribed(probe, "imu/data_raw", 1, ex)
+    replay = Proc(colcon_install, ros_env, "replay", f"bag:={drop_bag}", f"rate:={rate}")
+    replay.wait_for("Imu messages on", 60)  # logged when playing starts
+    t0 = time.monotonic()
+    assert spin_until(ex, lambda: time.monotonic() - t0 > at_bag_s / rate, 60)
+    procs[victim].p.kill()
+    assert procs[victim].p.wait(timeout=30) == -signal.SIGKILL
+    restart_wall = time.monotonic()
+    procs[victim] = start(colcon_install, ros_env, victim)
+    replay.wait_for("end of bag", 120)
+    assert replay.stop() == 0
+    n_before = len([m for m in odom])
+    # the restarted integrator flushes when the stream stops (idle_finish)
+    assert spin_until(ex, lambda: len(odom) > n_before or victim != "integrator", 15)
+    response = call_summary(ctx)
+    codes = {name: p.stop() for name, p in procs.items()}
+    outputs = {name: p.out for name, p in procs.items()}
+    return response, codes, outputs, odom, restart_wall
+
+
+@pytest.mark.slow
+def test_integrator_killed_and_restarted_mid_replay_leaves_the_summary_exact(colcon_install, ros_env, drop_bag, ctx):
+    response, codes, outputs, odom, _ = _kill_and_restart_during_replay(
+        colcon_install, ros_env, drop_bag, "integrator", ctx)
+    assert response.success, response.message
+    assert json.loads(response.message) == cli_summary(drop_bag)
+    assert codes == {"summary": 0, "integrator": 0, "calibration": 0}, outputs
+    assert all("Traceback" not in o for o in outputs.values()), outputs
+    # reset semantics: the new integrator aligned again and publishes finite states
+    assert "aligned" in outputs["integrator"].lower(), outputs["integrator"]
+    last = odom[-1].pose.pose.position
+    assert all(abs(v) < 1e4 for v in (last.x, last.y, last.z))
+
+
+@pytest.mark.slow
+def test_calibration_killed_and_restarted_in_the_hang_gives_a_gap_warning_and_the_same_headline(
+        colcon_install, ros_env, drop_bag, ctx):
+    response, codes, outputs, _, _ = _kill_and_restart_during_replay(
+        colcon_install, ros_env, drop_bag, "calibration", ctx, at_bag_s=2.0, rate=1.0)
+    assert response.success, response.message
+    s, ref = json.loads(response.message), cli_summary(drop_bag)
+    assert s["quality"]["largest_gap_s"] > 0.3  # the restart took that long
+    assert any("gap(s)" in w and "before the release" in w for w in s["warnings"]), s["warnings"]
+    assert s["samples"] < ref["samples"]
+    assert abs(s["final_inclination_deg"] - ref["final_inclination_deg"]) < 0.3
+    assert abs(s["terminal_velocity_mps"] - ref["terminal_velocity_mps"]) < 0.1
+    assert abs((s["final_heading_deg"] - ref["final_heading_deg"] + 180) % 360 - 180) < 0.5
+    assert abs(s["release_time"] - ref["release_time"]) < 0.02
+    assert codes == {"summary": 0, "integrator": 0, "calibration": 0}, outputs
+    assert all("Traceback" not in o for o in outputs.values()), outputs
+
+
+def _digest(path) -> str:
+    h = hashlib.sha256()
+    for f in sorted(p for p in path.rglob("*") if p.is_file()):
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+@pytest.mark.slow
+def test_replay_killed_mid_bag_leaves_the_bag_unchanged_and_playable(colcon_install, ros_env, drop_bag):
+    before = _digest(drop_bag)
+    replay = Proc(colcon_install, ros_env, "replay", f"bag:={drop_bag}", "rate:=1.0")
+    replay.wait_for("Imu messages on", 60)
+    replay.p.kill()
+    assert replay.p.wait(timeout=30) == -signal.SIGKILL
+    assert _digest(drop_bag) == before
+    n = len(read_imu(drop_bag))
+    again = Proc(colcon_install, ros_env, "replay", f"bag:={drop_bag}", "rate:=0.0")
+    again.wait_for("end of bag", 120)
+    assert again.stop() == 0
+    assert f"end of bag: {n} Imu messages" in again.out, again.out
+    assert "Traceback" not in again.out
+
+
+def test_a_subscriber_with_incompatible_qos_is_reported_not_ignored(colcon_install, ros_env, ctx):
+    cal = start(colcon_install, ros_env, "calibration")
+    node = ctx.add(Node("hardening_qos_probe", context=ctx.context))
+    events = []
+    from rclpy.event_handler import SubscriptionEventCallbacks
+
+    # calibration publishes imu/data_calibrated RELIABLE + VOLATILE; ask for TRANSIENT_LOCAL
+    node.create_subscription(Imu, "imu/data_calibrated", lambda m: None,
+                             QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                                        durability=DurabilityPolicy.TRANSIENT_LOCAL),
+                             event_callbacks=SubscriptionEventCallbacks(incompatible_qos=events.append))
+    ex = SingleThreadedExecutor(context=ctx.context)
+    ex.add_node(node)
+    assert spin_until(ex, lambda: events, 30), "no incompatible-QoS event on the subscriber side"
+    deadline = time.monotonic() + 30
+    while "requesting incompatible QoS" not in cal.out and time.monotonic() < deadline:
+        ex.spin_once(timeout_sec=0.1)
+    code = cal.stop()
+    assert "requesting incompatible QoS" in cal.out and "DURABILITY" in cal.out, cal.out
+    assert code == 0 and "Traceback" not in cal.out
+
+
+def test_twenty_concurrent_service_clients_all_get_the_correct_summary(ctx, drop_bag):
+    imu = read_imu(drop_bag)
+    summ = ctx.add(SummaryNode(context=ctx.context, parameter_overrides=[
+        Parameter("imu_qos", value="reliable"), Parameter("initial_azimuth_deg", value=AZ)]))
+    src_node = ctx.add(Node("hardening_src", context=ctx.context))
+    src = src_node.create_publisher(Imu, "imu/data_calibrated", imu_publisher_qos())
+    server_ex = SingleThreadedExecutor(context=ctx.context)
+    server_ex.add_node(summ)
+    server_ex.add_node(src_node)
+    assert spin_until(server_ex, lambda: src.get_subscription_count() >= 1, 10)
+    for m in samples_to_imu_msgs(imu):
+        src.publish(m)
+    assert spin_until(server_ex, lambda: summ.received >= len(imu), 30)
+    # the server spins in its own thread; 20 clients (own nodes) ask at the same time
+    stop = threading.Event()
+
+    def serve():
+        while not stop.is_set():
+            server_ex.spin_once(timeout_sec=0.05)
+
+    th = threading.Thread(target=serve, daemon=True)
+    th.start()
+    try:
+        client_ex = SingleThreadedExecutor(context=ctx.context)
+        clients = []
+        for i in range(20):
+            n = ctx.add(Node(f"mission_{i}", context=ctx.context))
+            client_ex.add_node(n)
+            clients.append(n.create_client(Trigger, "/launch_summary", qos_profile=service_qos()))
+        assert spin_until(client_ex, lambda: all(c.service_is_ready() for c in clients), 20)
+        futures = [c.call_async(Trigger.Request()) for c in clients]  # all 20 outstanding at once
+        assert spin_until(client_ex, lambda: all(f.done() for f in futures), 60)
+    finally:
+        stop.set()
+        th.join(timeout=10)
+    answers = [f.result() for f in futures]
+    assert all(a.success for a in answers), [a.message for a in answers if not a.success]
+    assert len({a.message for a in answers}) == 1
+    assert json.loads(answers[0].message) == cli_summary(drop_bag)
