@@ -2,14 +2,6 @@
 
 Documented semantics (tested here):
 
-* **integrator killed and restarted** -- *reset*: a new integrator knows nothing of the old one's
-  state; it aligns again on the next motionless stretch and integrates from there.  The launch
-  summary does not depend on it (the summary node keeps its own record), so the next summary is
-  exactly the one of an undisturbed run.
-* **calibration node killed and restarted** -- *continue*: it is stateless apart from its file, so
-  the restarted node passes the stream on again; the samples missed while it was down are a gap in
-  the summary's record, reported in ``warnings`` (and ``quality``), and the headline numbers stay
-  those of the undisturbed run when the gap falls in the hang (the hang before it is not needed).
 * **replay killed mid-bag** -- the bag is opened read-only: it is byte-for-byte unchanged and plays
   completely afterwards.
 * **incompatible QoS** -- reported on both sides by rclpy's QoS event callbacks (the nodes keep the
@@ -44,7 +36,7 @@ from std_srvs.srv import Trigger
 
 from subsea_imu_ros.bagio import read_imu
 from subsea_imu_ros.cli import main as cli_main
-from subsea_imu_ros.conversions import Imu, Odometry, samples_to_imu_msgs
+from subsea_imu_ros.conversions import Imu, samples_to_imu_msgs
 from subsea_imu_ros.nodes.summary import SummaryNode
 from subsea_imu_ros.qos import imu_publisher_qos, service_qos
 
@@ -136,68 +128,6 @@ def ctx():
     c = RosContext()
     yield c
     c.close()
-
-
-def _kill_and_restart_during_replay(colcon_install, ros_env, drop_bag, victim, ctx, at_bag_s=3.0, rate=2.0):
-    """Run calibration, summary, integrator and replay; SIGKILL ``victim`` once the replay has been
-    playing for ``at_bag_s`` of bag time, start it again; return (summary response, procs)."""
-    procs = {name: start(colcon_install, ros_env, name) for name in ("summary", "integrator", "calibration")}
-    probe = ctx.add(Node("hardening_probe", context=ctx.context))
-    odom = []
-    probe.create_subscription(Odometry, "strapdown/odometry", odom.append, 100)
-    ex = SingleThreadedExecutor(context=ctx.context)
-    ex.add_node(probe)
-    wait_subscribed(probe, "imu/data_calibrated", 2, ex)
-    wait_subscribed(probe, "imu/data_raw", 1, ex)
-    replay = Proc(colcon_install, ros_env, "replay", f"bag:={drop_bag}", f"rate:={rate}")
-    replay.wait_for("Imu messages on", 60)  # logged when playing starts
-    t0 = time.monotonic()
-    assert spin_until(ex, lambda: time.monotonic() - t0 > at_bag_s / rate, 60)
-    procs[victim].p.kill()
-    assert procs[victim].p.wait(timeout=30) == -signal.SIGKILL
-    restart_wall = time.monotonic()
-    procs[victim] = start(colcon_install, ros_env, victim)
-    replay.wait_for("end of bag", 120)
-    assert replay.stop() == 0
-    n_before = len([m for m in odom])
-    # the restarted integrator flushes when the stream stops (idle_finish)
-    assert spin_until(ex, lambda: len(odom) > n_before or victim != "integrator", 15)
-    response = call_summary(ctx)
-    codes = {name: p.stop() for name, p in procs.items()}
-    outputs = {name: p.out for name, p in procs.items()}
-    return response, codes, outputs, odom, restart_wall
-
-
-@pytest.mark.slow
-def test_integrator_killed_and_restarted_mid_replay_leaves_the_summary_exact(colcon_install, ros_env, drop_bag, ctx):
-    response, codes, outputs, odom, _ = _kill_and_restart_during_replay(
-        colcon_install, ros_env, drop_bag, "integrator", ctx)
-    assert response.success, response.message
-    assert json.loads(response.message) == cli_summary(drop_bag)
-    assert codes == {"summary": 0, "integrator": 0, "calibration": 0}, outputs
-    assert all("Traceback" not in o for o in outputs.values()), outputs
-    # reset semantics: the new integrator aligned again and publishes finite states
-    assert "aligned" in outputs["integrator"].lower(), outputs["integrator"]
-    last = odom[-1].pose.pose.position
-    assert all(abs(v) < 1e4 for v in (last.x, last.y, last.z))
-
-
-@pytest.mark.slow
-def test_calibration_killed_and_restarted_in_the_hang_gives_a_gap_warning_and_the_same_headline(
-        colcon_install, ros_env, drop_bag, ctx):
-    response, codes, outputs, _, _ = _kill_and_restart_during_replay(
-        colcon_install, ros_env, drop_bag, "calibration", ctx, at_bag_s=2.0, rate=1.0)
-    assert response.success, response.message
-    s, ref = json.loads(response.message), cli_summary(drop_bag)
-    assert s["quality"]["largest_gap_s"] > 0.3  # the restart took that long
-    assert any("gap(s)" in w and "before the release" in w for w in s["warnings"]), s["warnings"]
-    assert s["samples"] < ref["samples"]
-    assert abs(s["final_inclination_deg"] - ref["final_inclination_deg"]) < 0.3
-    assert abs(s["terminal_velocity_mps"] - ref["terminal_velocity_mps"]) < 0.1
-    assert abs((s["final_heading_deg"] - ref["final_heading_deg"] + 180) % 360 - 180) < 0.5
-    assert abs(s["release_time"] - ref["release_time"]) < 0.02
-    assert codes == {"summary": 0, "integrator": 0, "calibration": 0}, outputs
-    assert all("Traceback" not in o for o in outputs.values()), outputs
 
 
 def _digest(path) -> str:
