@@ -173,3 +173,22 @@ def test_colcon_installs_msg_conventions_into_share(colcon_install):
     share = colcon_install / "subsea_imu_ros" / "share" / "subsea_imu_ros" / "msg_conventions"
     for path in DOCS.iterdir():
         assert (share / path.name).read_bytes() == path.read_bytes(), path.name
+
+
+def test_interfaces_doc_lists_every_node_parameter_as_the_code_declares_it():
+    """Regenerate a table with: .venv/bin/python -c "from subsea_imu_ros import params as P;
+    print(P.spec_table(P.REPLAY))" (likewise CALIBRATION, INTEGRATOR, SUMMARY)."""
+    from subsea_imu_ros import params
+
+    text = (DOCS / "interfaces.md").read_text()
+    for table in ("REPLAY", "CALIBRATION", "INTEGRATOR", "SUMMARY"):
+        assert params.spec_table(getattr(params, table)) in text, (
+            f"msg_conventions/interfaces.md: the {table} parameter table differs from subsea_imu_ros/params.py")
+
+
+def test_interfaces_doc_lists_every_cli_subcommand():
+    from subsea_imu_ros.cli import COMMANDS
+
+    rows = [line for line in (DOCS / "interfaces.md").read_text().splitlines() if line.startswith("| `")]
+    for name in COMMANDS:
+        assert any(row.startswith(f"| `{name}") for row in rows), f"subsea-imu {name} missing from interfaces.md"
