@@ -136,3 +136,14 @@ def test_allan_usage_and_data_errors(static_bag, tmp_path, capsys):
     write_imu_bag(dropped, imu[np.r_[0:2000, 2002:5000]])  # two samples lost
     assert main(["allan", str(dropped), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["filled_samples"] == 2
+
+
+def test_plot_without_matplotlib_is_a_clear_error(bench_bags, tmp_path, capsys, monkeypatch):
+    import sys
+
+    _, bags, *_ = bench_bags
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib -> ImportError
+    code = main(["calibrate", str(bags[0]), str(bags[1]), "-o", str(tmp_path / "c.yaml"), "--plot", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == 1 and "matplotlib" in err and "pip install" in err and err.count("\n") == 1
+    assert not (tmp_path / "c.yaml").exists()  # refused before any work
