@@ -13,7 +13,9 @@ below 1e-12 m).
 Drop (:class:`DropParams`, :class:`DropTruth`) -- the phases of DOMAIN.md:
 
 * hang ``[0, t_release)``: body +x straight down, +y at ``initial_azimuth_deg``; exactly static
-  unless ``sway_amplitude_deg > 0`` (a pure rocking about the IMU, faded out before release);
+  unless ``sway_amplitude_deg > 0``: then it swings as a pendulum about east from a pivot
+  ``L = g (sway_period_s / 2 pi)^2`` above the IMU (so the swing is dynamically consistent and
+  the transverse specific force nearly vanishes, as on a real cable), faded out before release;
 * release and free fall ``[t_release, t_impact)``: the speed along body +x follows the drag +
   buoyancy law ``v = v_inf tanh(a0 w / v_inf)`` (``a0 = g (1 - 1/density_ratio)``; ``w`` is time
   since release with a smooth ``release_ramp_s`` start), the velocity points along body +x, the
@@ -62,7 +64,7 @@ __all__ = [
 ]
 
 TRUTH_SCHEMA = "subsea_imu_ros/truth/1"
-_E_X = np.array([1.0, 0.0, 0.0])
+_E_EAST = np.array([1.0, 0.0, 0.0])
 _KNOT_STEP_S = 0.005
 _GL_X, _GL_W = gauss_legendre(8)
 
@@ -325,15 +327,34 @@ class DropTruth:
             b = b + A * W * (1.0 - ca)
             b1 = b1 + A * (W1 * (1.0 - ca) + W * om * sa)
         if p.sway_amplitude_deg > 0:
-            A = math.radians(p.sway_amplitude_deg)
-            om = 2.0 * math.pi / p.sway_period_s
-            t_fade, fade = self._sway_fade
-            xf = (t - t_fade) / fade
-            W = 1.0 - step(xf)
-            W1 = -step_d1(xf) / fade
-            a = a + A * W * np.sin(om * t)
-            a1 = a1 + A * (W1 * np.sin(om * t) + W * om * np.cos(om * t))
+            sw, sw1, _ = self._sway(t)
+            a = a + sw
+            a1 = a1 + sw1
         return a, a1, b, b1
+
+    def _sway(self, t):
+        """Pendulum swing angle about east while hanging and its first two derivatives (rad, /s, /s^2).
+
+        ``A W(t) sin(om t)`` with a window W that fades it to exactly 0 over the last
+        ``min(2 s, hang/2)`` before release."""
+        p = self.params
+        t = np.asarray(t, dtype=np.float64)
+        if p.sway_amplitude_deg <= 0:
+            z = np.zeros_like(t)
+            return z, z, z
+        A = math.radians(p.sway_amplitude_deg)
+        om = 2.0 * math.pi / p.sway_period_s
+        t_fade, fade = self._sway_fade
+        xf = (t - t_fade) / fade
+        W, W1, W2 = 1.0 - step(xf), -step_d1(xf) / fade, -step_d2(xf) / (fade * fade)
+        sn, cs = np.sin(om * t), np.cos(om * t)
+        return (A * W * sn, A * (W1 * sn + W * om * cs),
+                A * (W2 * sn + 2.0 * W1 * om * cs - W * om * om * sn))
+
+    @property
+    def sway_length_m(self) -> float:
+        """Pendulum length (pivot to IMU) matching the sway period: g (P / 2 pi)^2."""
+        return self.g * (self.params.sway_period_s / (2.0 * math.pi)) ** 2
 
     def spin_angle(self, t) -> np.ndarray:
         """Spin about body +x (rad): kappa times the distance travelled."""
@@ -364,15 +385,27 @@ class DropTruth:
 
     # -- translation ------------------------------------------------------------------------------
     def v_n(self, t) -> np.ndarray:
-        """Velocity (..., 3) ENU m/s: speed along body +x."""
-        return self.speed(t)[..., None] * self.x_n(t)
+        """Velocity (..., 3) ENU m/s: speed along body +x (plus the pendulum sway while hanging)."""
+        x = self.x_n(t)
+        v = self.speed(t)[..., None] * x
+        if self.params.sway_amplitude_deg > 0:
+            _, s1, _ = self._sway(t)
+            v = v + self.sway_length_m * s1[..., None] * np.cross(_E_EAST, x)
+        return v
 
     def a_n(self, t) -> np.ndarray:
         """Acceleration (..., 3) ENU m/s^2: the exact derivative of v_n."""
         v, v1, _ = self._speed_parts(t)
         w_n, _, _ = self._omega_tilt_n(t)
         x = self.x_n(t)
-        return v1[..., None] * x + v[..., None] * np.cross(w_n, x)
+        acc = v1[..., None] * x + v[..., None] * np.cross(w_n, x)
+        if self.params.sway_amplitude_deg > 0:
+            # while hanging the only rotation is the swing s about east: x' = s' e_E × x,
+            # x'' = s'' e_E × x + s'^2 e_E × (e_E × x); the IMU sits L below the pivot
+            _, s1, s2 = self._sway(t)
+            ex = np.cross(_E_EAST, x)
+            acc = acc + self.sway_length_m * (s2[..., None] * ex + (s1 * s1)[..., None] * np.cross(_E_EAST, ex))
+        return acc
 
     def p_n(self, t) -> np.ndarray:
         """Position (..., 3) ENU m relative to the first sample."""
