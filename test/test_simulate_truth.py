@@ -161,15 +161,16 @@ def test_drop_is_exactly_static_in_hang_and_rest():
 def test_sway_is_a_pendulum_that_stops_exactly_at_release():
     model = DropTruth(DropParams(hang_s=10.0, rest_s=2.0, sway_amplitude_deg=2.0, sway_period_s=4.0))
     t = np.linspace(0.0, model.t_release, 2001)
-    free = t < model.t_release - 2.0  # before the 2 s fade that brings the swing to rest
+    free = (t > 2.0) & (t < model.t_release - 2.0)  # between the 2 s fade-in and fade-out
     f = model.f_b(t)
     # dynamically consistent swing: the cable-transverse specific force is second order (<< g sin A)
     assert np.abs(f[free, 1:]).max() < 1e-3 * G * np.sin(np.radians(2.0))
     assert np.degrees(np.abs(model.omega_b(t)).max()) > 2.0  # the gyros do see the swing
     assert 0.05 < np.abs(model.p_n(t)[:, 1]).max() < 0.2  # L * A = 4 m * 0.035 rad
-    end = np.array([model.t_release])
-    assert np.abs(model.v_n(end)).max() == 0.0 and np.abs(model.omega_b(end)).max() == 0.0
-    assert np.abs(model.p_n(end)).max() < 1e-12
+    for edge in (0.0, model.t_release):  # motionless first sample and release
+        end = np.array([edge])
+        assert np.abs(model.v_n(end)).max() == 0.0 and np.abs(model.omega_b(end)).max() == 0.0
+        assert np.abs(model.p_n(end)).max() < 1e-12
 
 
 def test_drop_phases_have_the_domain_magnitudes():

@@ -15,7 +15,8 @@ Drop (:class:`DropParams`, :class:`DropTruth`) -- the phases of DOMAIN.md:
 * hang ``[0, t_release)``: body +x straight down, +y at ``initial_azimuth_deg``; exactly static
   unless ``sway_amplitude_deg > 0``: then it swings as a pendulum about east from a pivot
   ``L = g (sway_period_s / 2 pi)^2`` above the IMU (so the swing is dynamically consistent and
-  the transverse specific force nearly vanishes, as on a real cable), faded out before release;
+  the transverse specific force nearly vanishes, as on a real cable), growing from rest after the
+  first sample and faded out before release;
 * release and free fall ``[t_release, t_impact)``: the speed along body +x follows the drag +
   buoyancy law ``v = v_inf tanh(a0 w / v_inf)`` (``a0 = g (1 - 1/density_ratio)``; ``w`` is time
   since release with a smooth ``release_ramp_s`` start), the velocity points along body +x, the
@@ -225,7 +226,7 @@ class DropTruth:
         self.b_final = -math.asin(math.sin(th) * math.sin(az))
         self.a_final = math.atan2(math.sin(th) * math.cos(az), math.cos(th))
         self.q_base = angles.attitude_from_angles(0.0, 0.0, p.initial_azimuth_deg)
-        fade = min(2.0, 0.5 * p.hang_s)
+        fade = min(2.0, 0.25 * p.hang_s)
         self._sway_fade = (self.t_release - fade, fade)
         self._tilt_len = self.t_rest - self.t_release
         brk = [self.t_release, self.t_release + p.release_ramp_s, self.t_release + p.nutation_ramp_s,
@@ -335,8 +336,9 @@ class DropTruth:
     def _sway(self, t):
         """Pendulum swing angle about east while hanging and its first two derivatives (rad, /s, /s^2).
 
-        ``A W(t) sin(om t)`` with a window W that fades it to exactly 0 over the last
-        ``min(2 s, hang/2)`` before release."""
+        ``A W(t) sin(om t)`` with a window W that grows from rest over the first and fades to
+        exactly 0 over the last ``min(2 s, hang/4)`` of the hang (the first sample and the release
+        are motionless)."""
         p = self.params
         t = np.asarray(t, dtype=np.float64)
         if p.sway_amplitude_deg <= 0:
@@ -345,8 +347,10 @@ class DropTruth:
         A = math.radians(p.sway_amplitude_deg)
         om = 2.0 * math.pi / p.sway_period_s
         t_fade, fade = self._sway_fade
-        xf = (t - t_fade) / fade
-        W, W1, W2 = 1.0 - step(xf), -step_d1(xf) / fade, -step_d2(xf) / (fade * fade)
+        xi, xf = t / fade, (t - t_fade) / fade
+        U, U1, U2 = step(xi), step_d1(xi) / fade, step_d2(xi) / (fade * fade)
+        D, D1, D2 = 1.0 - step(xf), -step_d1(xf) / fade, -step_d2(xf) / (fade * fade)
+        W, W1, W2 = U * D, U1 * D + U * D1, U2 * D + 2.0 * U1 * D1 + U * D2
         sn, cs = np.sin(om * t), np.cos(om * t)
         return (A * W * sn, A * (W1 * sn + W * om * cs),
                 A * (W2 * sn + 2.0 * W1 * om * cs - W * om * om * sn))
