@@ -196,3 +196,11 @@ def test_unit_seed_fixes_the_unit_constants_and_seed_the_run_noise():
     wc = c.imu.omega_b - np.array(c.truth["sensor"]["b_g"])
     assert np.corrcoef(wa[:, 0], wc[:, 0])[0, 1] > 0.9
     assert a.truth["params"]["unit_seed"] == 42 and a.truth["sensor"]["unit_seed"] == 42
+
+
+def test_preset_table_in_the_docs_is_the_code():
+    from conftest import REPO
+
+    from subsea_imu_ros.core.sensor_model import preset_table
+
+    assert preset_table() in (REPO / "msg_conventions" / "truth_sidecar.md").read_text()

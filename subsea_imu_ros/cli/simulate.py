@@ -156,6 +156,12 @@ def run(args: argparse.Namespace) -> int:
         write_session(session, out, storage=args.storage, progress=bar, odometry_rate_hz=args.odometry_rate,
                       compress=args.storage == "mcap" and not args.no_compress)
     truth = {k: v for k, v in session.truth.items() if k != "params"}
+    sen = truth["sensor"]
+    for name, unit, scale in (("gyro", "deg/s", 57.29577951308232), ("accel", "m/s^2", 1.0)):
+        n_sat = sen.get(f"{name}_saturated_samples", 0)
+        if n_sat and not args.quiet:
+            sys.stderr.write(f"warning: {n_sat} samples clip the {name} range of "
+                             f"±{sen[f'{name}_range'] * scale:g} {unit}\n")
     if args.json:
         json.dump({"bag": str(out), "samples": len(session.imu), **truth}, sys.stdout, indent=1)
         sys.stdout.write("\n")

@@ -434,3 +434,39 @@ def preset(name: str) -> SensorModel:
         return PRESETS[name]()
     except KeyError:
         raise ConfigError(f"unknown sensor preset {name!r} (choose from {', '.join(PRESETS)})") from None
+
+
+def preset_table() -> str:
+    """The presets as a Markdown table in datasheet units (msg_conventions/truth_sidecar.md holds it)."""
+    def fmt(v, scale=1.0):
+        return "—" if v is None or v == 0 else f"{v / scale:g}"
+
+    rows = [
+        ("gyro noise density, °/s/√Hz", lambda m: fmt(m.gyro.noise_density, DEG)),
+        ("gyro turn-on bias σ, °/s", lambda m: fmt(m.gyro.bias_sigma, DEG)),
+        ("gyro bias instability (GM σ), °/s", lambda m: fmt(m.gyro.bias_instability, DEG)),
+        ("gyro bias correlation time, s", lambda m: fmt(m.gyro.bias_correlation_time_s) if m.gyro.bias_instability else "—"),
+        ("gyro scale error σ, %", lambda m: fmt(m.gyro.scale_sigma, 0.01)),
+        ("gyro misalignment σ, °", lambda m: fmt(m.gyro.misalignment_sigma_rad, DEG)),
+        ("gyro bias temp. coeff. σ, °/s/°C", lambda m: fmt(m.gyro.bias_temp_coeff_sigma, DEG)),
+        ("gyro scale temp. coeff. σ, %/°C", lambda m: fmt(m.gyro.scale_temp_coeff_sigma, 0.01)),
+        ("gyro range, ±°/s", lambda m: fmt(m.gyro.range, DEG)),
+        ("gyro resolution, °/s", lambda m: fmt(m.gyro.resolution, DEG)),
+        ("accel noise density, µg/√Hz", lambda m: fmt(m.accel.noise_density, MICRO_G)),
+        ("accel turn-on bias σ, mg", lambda m: fmt(m.accel.bias_sigma, MILLI_G)),
+        ("accel bias instability (GM σ), mg", lambda m: fmt(m.accel.bias_instability, MILLI_G)),
+        ("accel scale error σ, %", lambda m: fmt(m.accel.scale_sigma, 0.01)),
+        ("accel misalignment σ, °", lambda m: fmt(m.accel.misalignment_sigma_rad, DEG)),
+        ("accel bias temp. coeff. σ, mg/°C", lambda m: fmt(m.accel.bias_temp_coeff_sigma, MILLI_G)),
+        ("accel scale temp. coeff. σ, %/°C", lambda m: fmt(m.accel.scale_temp_coeff_sigma, 0.01)),
+        ("accel range, ±g", lambda m: fmt(m.accel.range, STANDARD_GRAVITY_MPS2)),
+        ("accel resolution, mg", lambda m: fmt(m.accel.resolution, MILLI_G)),
+        ("stamp jitter σ, µs", lambda m: fmt(m.jitter_std_s, 1e-6)),
+        ("dropped-sample probability", lambda m: fmt(m.drop_probability)),
+        ("temperature noise σ / resolution, °C",
+         lambda m: f"{fmt(m.temperature_noise_c)} / {fmt(m.temperature_resolution_c)}"),
+    ]
+    models = [preset(n) for n in PRESETS]
+    out = ["| parameter | " + " | ".join(m.name for m in models) + " |", "|---|" + "---|" * len(models)]
+    out += [f"| {label} | " + " | ".join(get(m) for m in models) + " |" for label, get in rows]
+    return "\n".join(out)
