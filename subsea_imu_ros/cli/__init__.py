@@ -29,6 +29,7 @@ COMMANDS: dict[str, str] = {
     "calibrate": "calibrate",
     "allan": "allan",
     "import": "import_csv",
+    "report": "report",
     "info": "info",
     "simulate": "simulate",
     "summary": "summary",

@@ -72,7 +72,7 @@ def segmentation_figure(t_s, f_b, omega_b, *, phases=None,
     for a, b in rest_windows:
         ax1.plot([a, b], [1.02, 1.02], transform=ax1.get_xaxis_transform(), color="#238b45", lw=4,
                  solid_capstyle="butt", clip_on=False)
-    ax1.legend(loc="lower left", fontsize=7, ncol=6, framealpha=0.8)
+    ax1.legend(loc="lower left", fontsize=6, ncol=7, framealpha=0.8)
     t, w = envelope(t_s, np.degrees(np.linalg.norm(omega_b, axis=1)))
     ax2.plot(t, w, lw=0.7, color="#6a51a3")
     ax2.set_ylabel("|ω| [deg/s]")
@@ -151,7 +151,12 @@ def trajectory_figure(p_n, q_nb, *, marks: dict | None = None, n_triads: int = 1
     ax3.set_ylim(centre[1] - half[1], centre[1] + half[1])
     ax3.set_zlim(centre[2] - half[2], centre[2] + half[2])
     ax3.set_box_aspect(tuple(half))
-    idx = np.unique(np.linspace(0, len(p_n) - 1, max(2, n_triads)).round().astype(int))
+    # triads equally spaced along the path (not in time: the hang and the rest would pile them up)
+    s_path = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p_n, axis=0), axis=1))])
+    if s_path[-1] > 0:
+        idx = np.unique(np.searchsorted(s_path, np.linspace(0, s_path[-1], max(2, n_triads))).clip(0, len(p_n) - 1))
+    else:
+        idx = np.array([0])
     C = Q.to_matrix(q_nb[idx])  # (k, 3, 3): columns are body axes in ENU
     length = 0.12 * span_v
     for k in range(3):
