@@ -78,11 +78,12 @@ def allan_report(imu, *, source: str, taus="octave"):
     from .calibration_figures import allan_figure
     from .page import ReportPage
 
-    result, terms = imu_allan(imu, taus)
+    result, terms, n_filled = imu_allan(imu, taus)
     dur = (imu.t_ns[-1] - imu.t_ns[0]) / NS_PER_S
     page = ReportPage(f"Allan deviation — {Path(source).name}", "Static record: noise terms (seed Fig. 1)")
     page.key_values([("source", source), ("samples", len(imu)), ("duration [s]", dur),
-                     ("sample rate [Hz]", result.rate_hz), ("τ values", len(result.tau_s))])
+                     ("sample rate [Hz]", result.rate_hz), ("τ values", len(result.tau_s)),
+                     ("dropped samples re-inserted", n_filled)])
     page.heading("Noise terms")
     rows = []
     for label, t in zip(result.axes or [f"axis {i}" for i in range(6)], terms, strict=False):
