@@ -17,6 +17,7 @@ EXECUTABLES = {
     "calibration": "subsea_imu_ros.nodes.calibration:main",
     "integrator": "subsea_imu_ros.nodes.integrator:main",
     "summary": "subsea_imu_ros.nodes.summary:main",
+    "pipeline": "subsea_imu_ros.nodes.pipeline:main",
 }
 
 setup(

@@ -68,9 +68,13 @@ class PacingStats:
 class ReplayNode(Node):
     """Bag replay node (see module docstring).  ``defaults`` replaces parameter defaults."""
 
-    def __init__(self, exit_request: ExitRequest | None = None, *, defaults=None, **node_kw):
+    def __init__(self, exit_request: ExitRequest | None = None, *, defaults=None, start_condition=None,
+                 **node_kw):
+        """``start_condition``: optional callable; playback also waits until it returns True (the
+        pipeline uses it to wait until the downstream nodes are connected)."""
         super().__init__("replay", **node_kw)
         self._exit = exit_request or ExitRequest()
+        self._start_condition = start_condition
         self.cfg = P.ReplayConfig.from_values(P.declare(self, P.REPLAY, defaults))
         self._reader = ImuBagReader(self.cfg.bag, self.cfg.topic or None)
         r = self._reader
@@ -205,6 +209,13 @@ class ReplayNode(Node):
                     f"only {self.imu_pub.get_subscription_count()} of {n_wait} subscriptions on "
                     f"{self.imu_pub.topic_name} after {self.cfg.wait_for_subscribers_timeout:g} s"
                 )
+        if self._start_condition is not None:
+            ok = self._wait(self._start_condition, self.cfg.wait_for_subscribers_timeout)
+            if self._stop:
+                return None
+            if not ok:
+                raise ConfigError("the downstream nodes did not connect within "
+                                  f"{self.cfg.wait_for_subscribers_timeout:g} s")
         while True:
             t_wall0 = time.monotonic()
             n_before = self.published

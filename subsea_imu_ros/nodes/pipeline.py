@@ -1,0 +1,61 @@
+"""``pipeline``: replay, calibration, integrator and summary in one process on an EventsExecutor.
+
+Parameters are passed through: every node reads its own from the command line or a parameter
+file (``--ros-args -p bag:=... -p initial_azimuth_deg:=15.0`` or ``--params-file``; a name several
+nodes share -- ``initial_azimuth_deg``, ``nav_frame``, ``gravity_mps2``, ``imu_qos`` -- reaches
+all of them).  Defaults differ from the single nodes where one process makes it right:
+``imu_qos: reliable`` (lossless from the replay at any rate), replay ``exit_at_end: false`` (the
+summary keeps serving after the bag ends) and ``wait_for_subscribers: 1``; playback starts once the
+calibration node's output is connected to the integrator and the summary.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from ._main import ExitRequest, run
+
+__all__ = ["main", "build"]
+
+RELIABLE = {"imu_qos": "reliable"}
+
+
+def build(exit_request: ExitRequest, **node_kw):
+    """The four nodes, replay last (it starts playing when the others are connected)."""
+    from .calibration import CalibrationNode
+    from .integrator import IntegratorNode
+    from .replay import ReplayNode
+    from .summary import SummaryNode
+
+    nodes = []
+    try:
+        cal = CalibrationNode(exit_request, defaults=RELIABLE, **node_kw)
+        nodes.append(cal)
+        nodes.append(IntegratorNode(exit_request, defaults=RELIABLE, **node_kw))
+        nodes.append(SummaryNode(exit_request, defaults={
+            **RELIABLE, "calibrated_upstream": bool(cal.cfg.calibration_file)}, **node_kw))
+        nodes.append(ReplayNode(
+            exit_request, defaults={"exit_at_end": False, "wait_for_subscribers": 1},
+            start_condition=lambda: cal.pub.get_subscription_count() >= 2, **node_kw))
+    except BaseException:
+        for n in nodes:
+            n.destroy_node()
+        raise
+    return nodes
+
+
+def main(args=None) -> int:
+    built: list = []
+
+    def factory(i):
+        def make(ex):
+            if not built:
+                built.extend(build(ex))
+            return built[i]
+        return make
+
+    return run([factory(i) for i in range(4)], name="pipeline", executor="events", args=args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,71 @@
+"""The pipeline: in process (EventsExecutor) every message reaches the integrator and the summary;
+as the installed executable it serves the CLI's JSON to a separate client process and ends with
+exit 0 on SIGINT."""
+
+import json
+import signal
+import subprocess
+import sys
+
+import pytest
+from conftest import validate_launch_summary
+from rclpy.parameter import Parameter
+from ros_fixtures import RosContext, short_drop, spin_until, write_session_bag
+from test_node_executables import _finish, _start, _wait_for_line
+from test_node_summary import AZ, cli_json
+
+from subsea_imu_ros.bagio import read_imu
+from subsea_imu_ros.nodes._main import ExitRequest
+from subsea_imu_ros.nodes.pipeline import build
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.fixture(scope="module")
+def drop_bag(tmp_path_factory):
+    return write_session_bag(short_drop(seed=9), tmp_path_factory.mktemp("pipe") / "drop")
+
+
+def test_pipeline_in_process_loses_nothing(drop_bag):
+    ctx = RosContext(args=["x", "--ros-args", "-p", f"bag:={drop_bag}", "-p", "rate:=0.0",
+                           "-p", f"initial_azimuth_deg:={AZ}", "-p", "idle_finish:=0.3"])
+    try:
+        nodes = build(ExitRequest(), context=ctx.context)
+        ctx.nodes.extend(nodes)
+        cal, integ, summ, rp = nodes
+        from rclpy.experimental import EventsExecutor
+
+        ex = EventsExecutor(context=ctx.context)
+        for n in nodes:
+            ex.add_node(n)
+        n = len(read_imu(drop_bag))
+        assert spin_until(ex, lambda: rp.finished.is_set() and integ._finished and summ.received >= n, 60)
+        assert rp.published == cal.published == integ.received == summ.received == n
+        assert len(integ.trajectory) == n - integ.align_index
+        ok, text = summ.compute()
+        assert ok and json.loads(text) == json.loads(cli_json(drop_bag))
+        assert not rp._exit.requested  # the pipeline keeps serving after the bag
+        assert integ.get_parameter("imu_qos").value == "reliable"
+        assert summ.get_parameter("initial_azimuth_deg").value == AZ
+        rp.set_parameters([Parameter("rate", value=2.0)])
+    finally:
+        ctx.close()
+
+
+def test_pipeline_executable_serves_a_separate_client_and_exits_0(colcon_install, ros_env, drop_bag):
+    proc = _start(colcon_install, ros_env, "pipeline", f"bag:={drop_bag}", "rate:=0.0", f"initial_azimuth_deg:={AZ}")
+    try:
+        lines = _wait_for_line(proc, "launch complete", 60)
+        client = subprocess.run([sys.executable, "-m", "subsea_imu_ros.mission_client", "--timeout", "30"],
+                                env=ros_env, capture_output=True, text=True, timeout=60)
+        assert client.returncode == 0, client.stderr
+        doc = validate_launch_summary(client.stdout.strip())
+        assert doc == json.loads(cli_json(drop_bag))
+        proc.send_signal(signal.SIGINT)
+        code, out = _finish(proc)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate(timeout=10)
+    assert code == 0, "".join(lines) + out
+    assert "Traceback" not in out
