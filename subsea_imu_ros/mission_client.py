@@ -25,8 +25,12 @@ from std_srvs.srv import Trigger
 
 
 def fetch_launch_summary(node: Node, executor, service: str = "/launch_summary", timeout_s: float = 60.0,
-                         poll_s: float = 0.5) -> tuple[bool, str]:
-    """Call ``service`` until success or ``timeout_s``: (True, JSON text) or (False, last reason)."""
+                         poll_s: float = 0.5, min_samples: int = 0) -> tuple[bool, str]:
+    """Call ``service`` until success or ``timeout_s``: (True, JSON text) or (False, last reason).
+
+    ``min_samples`` > 0 also waits until the summary covers that many samples (a replayed bag's
+    message count: the answer then covers the whole recording).
+    """
     client = node.create_client(Trigger, service)
     deadline = time.monotonic() + timeout_s
     reason = f"service {service} not available"
@@ -41,8 +45,12 @@ def fetch_launch_summary(node: Node, executor, service: str = "/launch_summary",
             break
         answer = future.result()
         if answer.success:
-            return True, answer.message
-        reason = answer.message
+            n = json.loads(answer.message).get("samples", 0)
+            if n >= min_samples:
+                return True, answer.message
+            reason = f"launch complete, {n} of {min_samples} samples so far"
+        else:
+            reason = answer.message
         next_call = time.monotonic() + poll_s
         while time.monotonic() < min(next_call, deadline):  # keep the executor serving meanwhile
             executor.spin_once(timeout_sec=0.05)
@@ -57,13 +65,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--service", default="/launch_summary")
     parser.add_argument("--timeout", type=float, default=60.0, help="seconds to wait for a complete launch")
     parser.add_argument("--poll", type=float, default=0.5, help="seconds between calls while incomplete")
+    parser.add_argument("--min-samples", type=int, default=0,
+                        help="also wait until the summary covers this many samples")
     args = parser.parse_args(own)
     rclpy.init(args=["mission_client", *ros_args])
     node = Node("mission_client")
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
-        ok, text = fetch_launch_summary(node, executor, args.service, args.timeout, args.poll)
+        ok, text = fetch_launch_summary(node, executor, args.service, args.timeout, args.poll, args.min_samples)
         if not ok:
             sys.stderr.write(f"error: no launch summary within {args.timeout:g} s: {text}\n")
             return 1

@@ -62,7 +62,7 @@ def test_replay_loses_nothing_and_keeps_stamps_at_rate(ctx, drop_bag, rate):
     rp = _replay(ctx, bag, rate=rate, publish_clock=True, progress_period=0.5)
     ex = _executor(ctx, sink.node, rp)
     assert spin_until(ex, lambda: rp.finished.is_set() and len(sink.imu) >= len(s.imu), 30)
-    assert rp._exit.requested and rp._exit.future.result() == 0  # end of bag: exit 0
+    assert rp._exit.requested and rp._exit.code == 0  # end of bag: exit 0
     got = imu_msgs_to_samples(sink.imu)
     assert len(got) == len(s.imu)
     assert np.array_equal(got.t_ns, s.imu.t_ns)

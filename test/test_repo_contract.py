@@ -48,7 +48,11 @@ def test_make_demo_runs_the_demo_module():
     proc = subprocess.run([sys.executable, "-m", "subsea_imu_ros.demo"], cwd=REPO, capture_output=True,
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
-    assert "subsea-imu info" in proc.stdout and "samples" in proc.stdout
+    # the ROS graph demo: pipeline + a separate mission client, the seed-style table beside the truth
+    assert "launch summary of drop_exp1_mems" in proc.stdout, proc.stdout
+    for row in ("Algorithm I, raw", "Algorithm I, corrected", "Algorithm II, corrected", "truth (truth.json)"):
+        assert row in proc.stdout
+    assert "pipeline exit status 0" in proc.stdout
     if any((b / "truth.json").is_file() and '"drop"' in (b / "truth.json").read_text()
            for b in demo.sample_bags()):
         assert "== subsea-imu summary" in proc.stdout and "truth (truth.json)" in proc.stdout
