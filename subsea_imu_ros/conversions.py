@@ -48,6 +48,7 @@ __all__ = [
 ]
 
 _NO_ORIENTATION_COV = np.array([-1.0, 0, 0, 0, 0, 0, 0, 0, 0])
+_ZEROS36 = np.zeros(36)
 
 
 def stamp_to_ns(stamp) -> int:
@@ -196,13 +197,16 @@ def odometry_msg(
     child_frame_id: str,
     pose_cov: np.ndarray | None = None,
     twist_cov: np.ndarray | None = None,
+    out: Odometry | None = None,
 ) -> Odometry:
     """``nav_msgs/Odometry``: pose (p_n (3,) m, q_nb (4,) xyzw) in ``frame_id``; twist (v_b (3,)
     m/s, omega_b (3,) rad/s) in ``child_frame_id`` (the body), as REP-105 / nav_msgs state.
 
     ``pose_cov`` / ``twist_cov``: (6, 6) over (x, y, z, rot x, rot y, rot z), or None (zeros).
+    ``out``: a message to fill instead of a new one (a publisher serialises at ``publish``, so
+    one message object can be refilled for every state; every field is overwritten).
     """
-    m = Odometry()
+    m = Odometry() if out is None else out
     m.header.stamp = ns_to_stamp(t_ns)
     m.header.frame_id = frame_id
     m.child_frame_id = child_frame_id
@@ -210,10 +214,8 @@ def odometry_msg(
     _set_quat(m.pose.pose.orientation, q_nb)
     _set_vec(m.twist.twist.linear, v_b)
     _set_vec(m.twist.twist.angular, omega_b)
-    if pose_cov is not None:
-        m.pose.covariance = np.asarray(pose_cov, dtype=np.float64).reshape(36)
-    if twist_cov is not None:
-        m.twist.covariance = np.asarray(twist_cov, dtype=np.float64).reshape(36)
+    m.pose.covariance = _ZEROS36 if pose_cov is None else np.asarray(pose_cov, dtype=np.float64).reshape(36)
+    m.twist.covariance = _ZEROS36 if twist_cov is None else np.asarray(twist_cov, dtype=np.float64).reshape(36)
     return m
 
 

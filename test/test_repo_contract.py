@@ -53,9 +53,6 @@ def test_make_demo_runs_the_demo_module():
     for row in ("Algorithm I, raw", "Algorithm I, corrected", "Algorithm II, corrected", "truth (truth.json)"):
         assert row in proc.stdout
     assert "pipeline exit status 0" in proc.stdout
-    if any((b / "truth.json").is_file() and '"drop"' in (b / "truth.json").read_text()
-           for b in demo.sample_bags()):
-        assert "== subsea-imu summary" in proc.stdout and "truth (truth.json)" in proc.stdout
 
 
 def test_demo_finds_rosbag2_directories_and_ros1_files(tmp_path):

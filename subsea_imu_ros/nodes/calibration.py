@@ -15,6 +15,7 @@ reported at most every ``log_throttle`` seconds.
 
 from __future__ import annotations
 
+import math
 import sys
 from collections import deque
 
@@ -22,7 +23,7 @@ import numpy as np
 from rclpy.node import Node
 
 from .. import params as P
-from ..conversions import Imu, Temperature, imu_msg_to_samples, samples_to_imu_msgs, stamp_to_ns
+from ..conversions import Imu, Temperature, stamp_to_ns
 from ..core.calibration import ImuCalibration, load_calibration
 from ..core.errors import CalibrationError, DataError
 from ..core.frames import NS_PER_S
@@ -134,7 +135,9 @@ class CalibrationNode(Node):
     def _on_imu(self, msg: Imu) -> None:
         self.received += 1
         av, la = msg.angular_velocity, msg.linear_acceleration
-        if not np.all(np.isfinite((av.x, av.y, av.z, la.x, la.y, la.z))):
+        w = (av.x, av.y, av.z)
+        f = (la.x, la.y, la.z)
+        if not (all(map(math.isfinite, w)) and all(map(math.isfinite, f))):
             self.dropped_nonfinite += 1
             self._warn_throttled("nonfinite", f"dropped {self.dropped_nonfinite} Imu message(s) with NaN/Inf "
                                  f"so far (of {self.received})")
@@ -145,16 +148,20 @@ class CalibrationNode(Node):
         self._last_t_ns = t_ns
         cal = self.calibration
         try:
-            out = cal.apply(imu_msg_to_samples(msg), temperature_c=self._temperature_for(t_ns, cal))
+            one = ImuSamples(np.array([t_ns], np.int64), np.array([w]), np.array([f]), frame_id=msg.header.frame_id)
+            out = cal.apply(one, temperature_c=self._temperature_for(t_ns, cal))
         except DataError as err:
             self._warn_throttled("apply", f"sample not calibrated, dropped: {err}")
             return
+        # the received message is republished with its header (stamp, frame) and orientation
+        # fields untouched; only the calibrated vectors and their covariances change
+        av.x, av.y, av.z = out.omega_b[0].tolist()
+        la.x, la.y, la.z = out.f_b[0].tolist()
         cov = self._noise_covariances(cal)
         if cov is not None:
-            out = out.with_values(omega_cov=cov[0][None], f_cov=cov[1][None])
-        m = samples_to_imu_msgs(out)[0]
-        m.header = msg.header  # stamp and frame untouched
-        self.pub.publish(m)
+            msg.angular_velocity_covariance = cov[0].reshape(9)
+            msg.linear_acceleration_covariance = cov[1].reshape(9)
+        self.pub.publish(msg)
         self.published += 1
 
 

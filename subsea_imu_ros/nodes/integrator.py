@@ -91,6 +91,7 @@ class IntegratorNode(Node):
         self.create_timer(c.path_period, self._publish_path)
         self.create_timer(c.correction_period, self._try_correction)
         self._warned_at: dict[str, float] = {}
+        self._odom_msg = Odometry()
         self._reset_state()
         self.get_logger().info(
             f"strapdown in {c.odom_frame} ({c.nav_frame.upper()}), g = {c.gravity_mps2:g} m/s^2, "
@@ -262,19 +263,28 @@ class IntegratorNode(Node):
         idx = self.align_index + self._emitted + np.arange(k)
         omega = self.buffer._w[np.minimum(idx, len(self.buffer) - 1)]
         dec_o, dec_p = self.cfg.odometry_decimation, self.cfg.path_decimation
-        for j in range(k):
-            g = self._emitted + j
-            if g % dec_o == 0 or j == k - 1 and self._finished:
-                C = Q.to_matrix(states.q_nb[j]) if self.cfg.nav_frame == "enu" else Q.to_matrix(q_nb[j])
-                self.odom_pub.publish(odometry_msg(
-                    int(t[j]), p_n[j], q_nb[j], v_b[j], omega[j], frame_id=self.cfg.odom_frame,
-                    child_frame_id=self.cfg.child_frame_id, pose_cov=self.errors.pose_covariance(C),
-                    twist_cov=self.errors.twist_covariance(C, self._var_w)))
-            if g % dec_p == 0:
-                self._path_t.append(int(t[j]))
-                self._path_p.append(p_n[j])
-                self._path_q.append(q_nb[j])
-                self._path_dirty = True
+        g = self._emitted + np.arange(k)
+        pub = np.flatnonzero(g % dec_o == 0)
+        if self._finished and (pub.size == 0 or pub[-1] != k - 1):
+            pub = np.r_[pub, k - 1]
+        if pub.size:
+            # covariance of the block's end (the error growth is advanced per integration block)
+            C = Q.to_matrix(q_nb[-1])
+            pose_cov = self.errors.pose_covariance(C)
+            twist_cov = self.errors.twist_covariance(C, self._var_w)
+            frame, child = self.cfg.odom_frame, self.cfg.child_frame_id
+            t_l, p_l, q_l, v_l, w_l = (a[pub].tolist() for a in (t, p_n, q_nb, v_b, omega))
+            msg = self._odom_msg
+            for j in range(pub.size):
+                self.odom_pub.publish(odometry_msg(t_l[j], p_l[j], q_l[j], v_l[j], w_l[j], frame_id=frame,
+                                                   child_frame_id=child, pose_cov=pose_cov, twist_cov=twist_cov,
+                                                   out=msg))
+        keep = np.flatnonzero(g % dec_p == 0)
+        if keep.size:
+            self._path_t.extend(t[keep].tolist())
+            self._path_p.extend(p_n[keep])
+            self._path_q.extend(q_nb[keep])
+            self._path_dirty = True
         self._emitted += k
 
     def _to_frame(self, p_n: np.ndarray, q_nb: np.ndarray):
