@@ -154,7 +154,8 @@ def real_section(lines):
         for label, kw in (("ours: levelling + mocap heading, lag-aligned (1 sample)", {}),
                           ("ours, no lag alignment", {"lag": 0}),
                           ("ours, start = mean mocap attitude", {"init": "mocap"}),
-                          ("seed constant-rate update, same protocol", {"seed_update": True})):
+                          ("seed constant-rate update, same protocol", {"seed_update": True}),
+                          ("ours, T from the start of the recording", {"start": "recording"})):
             e = evaluate(d, **kw)["errors_deg"]
             lines.append(f"| {trial} | {label} | {e[10.0]:.2f} | {e[30.0]:.2f} | {e[60.0]:.2f} | {limits[trial]} |")
     lines.append("")

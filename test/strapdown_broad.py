@@ -17,6 +17,9 @@ and benchmarks/bench_strapdown.py).  The protocol, exactly:
 * error at T s after ``i_m``: the full rotation angle between the strapdown and mocap attitudes,
   median over the mocap-valid samples within ±0.1 s of ``i_m + T fs`` (mocap has NaN gaps and
   ~0.05° sample noise).
+* ``start="recording"`` instead integrates from the first sample of the file (the body is at rest
+  until ``i_m``, so the same initial attitude applies) and measures T from there -- the other
+  reading of "error at 10, 30, 60 s"; both are reported in benchmarks/results/strapdown.md.
 """
 
 from __future__ import annotations
@@ -73,9 +76,12 @@ def estimate_lag(d: dict, max_lag: int = 5) -> int:
 
 
 def evaluate(d: dict, times_s=(10.0, 30.0, 60.0), init: str = "level", lag: int | None = None,
-             coning: bool = True, seed_update: bool = False) -> dict:
+             coning: bool = True, seed_update: bool = False, start: str = "motion") -> dict:
     fs, qm = d["fs"], d["q_mocap"]
     i_m = int(np.nonzero(d["movement"])[0][0])
+    if start not in ("motion", "recording"):
+        raise ValueError(f"start must be 'motion' or 'recording', not {start!r}")
+    i0 = i_m if start == "motion" else 0
     win = slice(i_m - int(round(3.0 * fs)), i_m)
     q_mean = _mean_attitude(qm[win])
     if init == "level":
@@ -85,18 +91,19 @@ def evaluate(d: dict, times_s=(10.0, 30.0, 60.0), init: str = "level", lag: int 
     bias = d["gyr"][:i_m].mean(axis=0)
     imu = ImuSamples(d["t_ns"], d["gyr"] - bias, d["acc"])
     if seed_update:
-        tr = S.integrate_seed(imu[i_m:], q0)
+        tr = S.integrate_seed(imu[i0:], q0)
     else:
-        tr = S.integrate(imu, q0, t0_ns=int(d["t_ns"][i_m]), coning=coning)
+        tr = S.integrate(imu, q0, t0_ns=int(d["t_ns"][i0]), coning=coning)
     if lag is None:
         lag = estimate_lag(d)
     n = len(qm)
     ref = np.full((len(tr), 4), np.nan)
-    lo, hi = i_m - lag, min(n - lag, n)
-    ref[: hi - lo] = qm[lo:hi][: len(tr)]
+    idx = i0 + np.arange(len(tr)) - lag  # mocap sample compared with strapdown sample i0 + k
+    ok = (idx >= 0) & (idx < n)
+    ref[ok] = qm[idx[ok]]
     err = np.degrees(Q.angle_between(tr.q_nb, ref))
     half = int(round(0.1 * fs))
-    out = {"lag_samples": lag, "motion_start_s": i_m / fs, "errors_deg": {}}
+    out = {"lag_samples": lag, "motion_start_s": i_m / fs, "start_s": i0 / fs, "errors_deg": {}}
     for T in times_s:
         k = int(round(T * fs))
         e = err[max(k - half, 0):k + half + 1]

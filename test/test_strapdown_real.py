@@ -32,3 +32,12 @@ def test_broad_trial09_attitude_error_at_60_s_is_below_0_95_deg(broad):
     e = evaluate(broad["09"])["errors_deg"]
     assert e[60.0] < 0.95, e
     assert e[30.0] < 0.7, e  # 30 s is in the first break: drift alone, no timing sensitivity
+
+
+def test_broad_errors_measured_from_the_start_of_the_recording_meet_the_issue_limits(broad):
+    # the other reading of "error at 10, 30, 60 s": integrate from the first sample of the trial
+    # (the body rests until motion starts) and measure T from there
+    e05 = evaluate(broad["05"], start="recording")["errors_deg"]
+    assert e05[10.0] <= 1.7 and e05[30.0] <= 1.4 and e05[60.0] <= 2.8, e05
+    e09 = evaluate(broad["09"], start="recording")["errors_deg"]
+    assert e09[60.0] <= 0.7, e09
