@@ -483,3 +483,26 @@ def test_stamp_faults_survive_a_round_trip_in_written_order(tmp_path, storage):
     back = read_imu(write_imu_bag(_bag_path(tmp_path, storage), imu, storage=storage))
     np.testing.assert_array_equal(back.t_ns, t)
     np.testing.assert_array_equal(back.f_b, imu.f_b)
+
+
+def test_topic_of_an_unknown_message_type_is_named_with_its_type(tmp_path):
+    store = get_typestore(Stores.ROS2_JAZZY)
+    store.register(get_types_from_msg("float64 depth_m", "custom_msgs/msg/Depth"))
+    path = tmp_path / "custom"
+    with Writer2(path, version=9, storage_plugin=StoragePlugin.SQLITE3) as w:
+        c = w.add_connection("/depth", "custom_msgs/msg/Depth", typestore=store)
+        w.write(c, 1, store.serialize_cdr(store.types["custom_msgs/msg/Depth"](depth_m=3.0), "custom_msgs/msg/Depth"))
+    with pytest.raises(TopicError, match=r"no sensor_msgs/msg/Imu topic .*/depth \(custom_msgs/msg/Depth\)"):
+        ImuBagReader(path)
+    with pytest.raises(TopicError, match=r"/depth .* is custom_msgs/msg/Depth, not sensor_msgs/msg/Imu"):
+        ImuBagReader(path, "depth")
+    assert bagio.describe(path).topics["/depth"].msgtype == "custom_msgs/msg/Depth"
+
+
+def test_a_single_mcap_file_reads_like_its_directory_and_describe_reports_metadata(generated):
+    directory = generated["paths"]["mcap"]
+    (mcap,) = directory.glob("*.mcap")
+    _assert_same_imu(read_imu(mcap), read_imu(directory))
+    meta = bagio.describe(directory)
+    assert (meta.storage, meta.message_count) == ("mcap", 2000 + len(generated["temp"]) + 300)
+    assert meta.start_ns == T0_NS and meta.end_ns >= generated["imu"].t_ns[-1]
