@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import io
 
+import pytest
+
 from subsea_imu_ros.cli.progress import Progress, progress_bar
 
 
@@ -38,3 +40,48 @@ def test_bar_line_shows_fraction_eta_and_unknown_totals_show_a_rate():
     counter = Progress(None, "read", stream=_Tty(), unit=" msg")
     counter.done = 1000
     assert "(100 msg/s)" in counter.line(now=counter._t0 + 10.0)
+
+
+def _run_with_tty_stderr(args: list[str], cwd) -> tuple[int, str, str]:
+    """Run ``python -m subsea_imu_ros.cli ARGS`` with stderr on a pseudo-terminal, stdout piped."""
+    import os
+    import pty
+    import subprocess
+    import sys
+    import threading
+
+    master, slave = pty.openpty()
+    chunks: list[bytes] = []
+
+    def drain():
+        while True:
+            try:
+                data = os.read(master, 4096)
+            except OSError:
+                return
+            if not data:
+                return
+            chunks.append(data)
+
+    reader = threading.Thread(target=drain, daemon=True)
+    reader.start()
+    proc = subprocess.run([sys.executable, "-m", "subsea_imu_ros.cli", *args], cwd=cwd, stdout=subprocess.PIPE,
+                          stderr=slave, timeout=120)
+    os.close(slave)
+    reader.join(timeout=5)
+    os.close(master)
+    return proc.returncode, proc.stdout.decode(), b"".join(chunks).decode(errors="replace")
+
+
+@pytest.mark.slow
+def test_report_draws_a_bar_on_a_terminal_but_not_with_json(tmp_path):
+    pytest.importorskip("matplotlib")
+    from conftest import REPO
+
+    bag = REPO / "bags" / "drop_exp1_mems"
+    rc, out, err = _run_with_tty_stderr(["report", str(bag), "-o", str(tmp_path / "a"), "--dpi", "40"], REPO)
+    assert rc == 0 and "wrote" in out
+    assert "\rreport [" in err and "100%" in err
+    rc, out, err = _run_with_tty_stderr(["report", str(bag), "-o", str(tmp_path / "b"), "--json"], REPO)
+    assert rc == 0 and out.lstrip().startswith("{")
+    assert "report [" not in err

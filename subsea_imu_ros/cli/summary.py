@@ -95,19 +95,25 @@ def run(args) -> int:
         calibration = load_calibration(args.calibration)
     from .. import bagio
     from ..core.summary import compute_launch_summary
+    from .progress import progress_bar
 
-    with bagio.ImuBagReader(args.bag, args.topic) as reader:
-        topic = reader.topic
-        imu = reader.read_all()
-        temperature = reader.read_temperature() if (calibration is not None and reader.temperature_topic) else None
-    summary = compute_launch_summary(
-        imu,
-        initial_azimuth_deg=args.initial_azimuth_deg,
-        calibration=calibration,
-        temperature=temperature,
-        gravity_mps2=args.gravity_mps2,
-        nav_frame=args.nav_frame,
-    )
+    with progress_bar(2, "summary", enabled=not args.json) as bar:  # long bags: seconds per stage
+        bar.set_description("reading bag")
+        with bagio.ImuBagReader(args.bag, args.topic) as reader:
+            topic = reader.topic
+            imu = reader.read_all()
+            temperature = reader.read_temperature() if (calibration is not None and reader.temperature_topic) else None
+        bar.update(1)
+        bar.set_description(f"segmentation, biases, strapdown ({len(imu)} samples)")
+        summary = compute_launch_summary(
+            imu,
+            initial_azimuth_deg=args.initial_azimuth_deg,
+            calibration=calibration,
+            temperature=temperature,
+            gravity_mps2=args.gravity_mps2,
+            nav_frame=args.nav_frame,
+        )
+        bar.update(1)
     if args.json:
         print(json.dumps(summary, allow_nan=False))
     else:
