@@ -105,6 +105,18 @@ def test_gaps_and_saturation_are_warned():
     assert len(WARNING_CHECKS) >= 2
 
 
+def test_sample_faults_name_the_launch_phase_they_fall_in():
+    imu, truth = make_drop(seed=4)
+    keep = np.ones(len(imu), bool)
+    keep[1000:1005] = False  # 0.06 s missing during the fall
+    om = imu.omega_b.copy()
+    om[:, 0] = np.minimum(om[:, 0], 1.5)  # the spin pinned at a +1.5 rad/s gyro limit
+    s = compute_launch_summary(imu.with_values(omega_b=om)[keep], initial_azimuth_deg=truth["initial_azimuth_deg"])
+    assert any("gap(s) in the sample stream during the fall" in w for w in s["warnings"]), s["warnings"]
+    assert any("x gyro saturated" in w and "during the fall" in w for w in s["warnings"]), s["warnings"]
+    validate_launch_summary(s)
+
+
 def test_bad_input_raises_one_line_errors():
     imu, truth = make_drop(seed=5)
     om = imu.omega_b.copy()

@@ -21,11 +21,14 @@
   direction that the data cannot see (e.g. no rotation between the windows, or a single window)
   at zero with that prior as its reported uncertainty -- such cases also get a warning.
 * **Vertical hang** (the seed's premise: the anchor hangs plumb from its padeye, body +x straight
-  down): a second weak prior says that the *mean* hang attitude has body +x vertical, with a 1-sigma
-  tilt of ``hang_vertical_sigma_deg`` (default 0.2 deg; None switches it off).  When the fins turn the
-  body by a whole number of turns between the windows, the transverse bias cannot be told apart from
-  a hang tilt by the data; this prior then decides (and the warning says so).  Otherwise the two
-  gravity observations outweigh it by far (1 mg ~ 0.06 deg).
+  down): a second prior says that the *mean* hang attitude has body +x vertical, with a 1-sigma
+  tilt of ``hang_vertical_sigma_deg`` (default 0.1 deg; None switches it off).  When the fins turn
+  the body by a whole number of turns between the windows, the transverse bias cannot be told apart
+  from a hang tilt by the data; this prior then decides (and the warning says so).  Otherwise it is
+  combined with the two-window information, whose accuracy is set by the angle random walk of the
+  gyro propagation over the fall (ARW 0.04 deg/sqrt(s) over 10 s ~ 0.13 deg ~ 2 mg).  A constant
+  tilt of the IMU on the anchor acts like an accelerometer bias to first order, so with this prior
+  the inclination refers to the anchor's hanging axis.
 
 The attitude between the windows is propagated with ``propagate(imu) -> q (n, 4)``, the attitude
 of every sample relative to the first (identity at sample 0); by default the core strapdown
@@ -134,7 +137,7 @@ def estimate_inrun_biases(
     edge_trim_s: float = 0.25,
     gyro_from_hang: bool = False,
     accel_prior_sigma_mps2: float = 0.5,
-    hang_vertical_sigma_deg: float | None = 0.2,
+    hang_vertical_sigma_deg: float | None = 0.1,
     hang_span_s: float | None = None,
     propagate: Callable[[ImuSamples], np.ndarray] | None = None,
 ) -> InRunBiases:
@@ -213,8 +216,8 @@ def estimate_inrun_biases(
         if not hang_vertical_sigma_deg > 0:
             raise DataError("hang_vertical_sigma_deg must be > 0 (or None)")
         hang_prior = (hang_M, float(np.radians(hang_vertical_sigma_deg)))
-    b_a, sigma_b_a, up_0 = _solve_accel_bias(windows, gravity_mps2, accel_prior_sigma_mps2, hang_prior)
-    weak = [ax for ax, s in zip("xyz", sigma_b_a, strict=True) if s > WEAK_ACCEL_BIAS_SIGMA_MPS2]
+    b_a, sigma_b_a, up_0, sigma_data = _solve_accel_bias(windows, gravity_mps2, accel_prior_sigma_mps2, hang_prior)
+    weak = [ax for ax, s in zip("xyz", sigma_data, strict=True) if s > WEAK_ACCEL_BIAS_SIGMA_MPS2]
     if weak and method == "two_window":
         warnings.append(
             "accelerometer bias weakly observable on axis " + ",".join(weak)
@@ -249,7 +252,8 @@ def _solve_accel_bias(windows, g: float, prior_sigma: float, hang_prior=None, it
 
     ``windows``: list of (y_k (3,), M_k (3, 3), N_k, sigma_k).  ``hang_prior``: None or (M_H, sigma
     rad): the mean hang up vector ``M_H^T u`` has zero y and z components (body +x vertical).
-    Returns b (3,), sigma_b (3,), u (3,).
+    Returns b (3,), sigma_b (3,), u (3,), sigma_b_data (3,): the last without the hang prior (what
+    the windows alone determine, for the observability warning).
     """
     if prior_sigma <= 0:
         raise DataError("accel_prior_sigma_mps2 must be > 0")
@@ -271,6 +275,7 @@ def _solve_accel_bias(windows, g: float, prior_sigma: float, hang_prior=None, it
             res.append((MH.T @ u)[1:] / sh)
         J = np.vstack(rows)
         r = np.concatenate(res)
+        n_data = 3 * len(windows) + 3  # rows before the hang prior
         JtJ = J.T @ J
         cov = np.linalg.inv(JtJ)
         step = -cov @ (J.T @ r)
@@ -280,4 +285,7 @@ def _solve_accel_bias(windows, g: float, prior_sigma: float, hang_prior=None, it
         if np.linalg.norm(step) < 1e-13:
             break
     sigma_b = np.sqrt(np.clip(np.diag(cov)[2:], 0.0, None))
-    return b, sigma_b, u
+    Jd = J[:n_data]
+    cov_data = np.linalg.pinv(Jd.T @ Jd)
+    sigma_b_data = np.sqrt(np.clip(np.diag(cov_data)[2:], 0.0, None))
+    return b, sigma_b, u, sigma_b_data
