@@ -60,6 +60,15 @@ def test_recording_ended_during_the_fall_is_an_error():
         segment_launch(imu[:k])
 
 
+def test_record_whose_x_axis_never_points_down_is_not_a_launch():
+    n = 2000
+    rng = np.random.default_rng(1)
+    f = np.array([0.0, 0.0, 9.8]) + 0.05 * rng.standard_normal((n, 3))  # a ground vehicle, z up
+    imu = ImuSamples.from_seconds(np.arange(n) / 100.0, 0.01 * rng.standard_normal((n, 3)), f)
+    with pytest.raises(SegmentationError, match="no hang found.*not a launch recording"):
+        segment_launch(imu)
+
+
 def test_static_record_has_no_release():
     n = 2000
     rng = np.random.default_rng(0)

@@ -172,6 +172,12 @@ def segment_launch(
                 release_cand, hang_run = int(c), (r0, r1)
                 break
     if release_cand is None:
+        if not np.any(at_hang):
+            raise SegmentationError(
+                "no hang found: the axial specific force is never ~1 g (-f_x/g = "
+                f"{float(np.median(a)):.2f} median), so body +x never points down -- not a launch recording, "
+                "or its axes are not the anchor's (+x along the anchor, toward the tip)"
+            )
         raise SegmentationError(
             "no hang before the release: the recording seems to start after the release "
             f"(no {min_hang_s:g} s at ~1 g axial before the drop at t={t[cands[0]] / NS_PER_S:.3f} s)"
