@@ -172,10 +172,10 @@ def segment_launch(
                 release_cand, hang_run = int(c), (r0, r1)
                 break
     if release_cand is None:
-        if not np.any(at_hang):
+        if not 0.5 < float(np.median(a)) < 1.5:  # x does not point down for most of the record
             raise SegmentationError(
-                "no hang found: the axial specific force is never ~1 g (-f_x/g = "
-                f"{float(np.median(a)):.2f} median), so body +x never points down -- not a launch recording, "
+                "no hang found: the axial specific force is far from 1 g for most of the record (-f_x/g = "
+                f"{float(np.median(a)):.2f} median), so body +x does not point down -- not a launch recording, "
                 "or its axes are not the anchor's (+x along the anchor, toward the tip)"
             )
         raise SegmentationError(
