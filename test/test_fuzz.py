@@ -196,6 +196,18 @@ def test_fuzz_calibration_document_mutations_load_or_name_the_field(data):
         assert np.isfinite(getattr(cal, name)).all()
 
 
+def test_calibration_error_for_a_huge_value_stays_a_short_line():
+    # found by the nightly run: the error echoed the whole offending value (300+ characters)
+    from subsea_imu_ros.core.calibration_file import calibration_from_dict
+    from subsea_imu_ros.core.errors import CalibrationError
+
+    doc = _valid_calibration_doc()
+    doc["accelerometer"]["bias_mps2"] = [[1.3288661049025254] * 4] * 1000
+    with pytest.raises(CalibrationError, match="accelerometer.bias_mps2") as info:
+        calibration_from_dict(doc)
+    assert len(str(info.value)) < 200
+
+
 @_quiet
 @given(text=st.one_of(st.text(max_size=200), st.binary(max_size=200).map(lambda b: b.decode("latin-1")),
                       st.sampled_from(["!!python/object/apply:os.system ['touch /tmp/PWNED_h']",

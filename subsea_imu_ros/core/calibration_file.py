@@ -119,32 +119,38 @@ def _keys(d, allowed, where, required=None):
         raise CalibrationError(f"unknown field '{where + '.' if where else ''}{extra[0]}'")
 
 
+def _show(x, limit: int = 60) -> str:
+    """repr of an offending value, cut to ``limit`` characters (an error stays one short line)."""
+    text = repr(x)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def _num(x, where) -> float:
     if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
-        raise CalibrationError(f"field '{where}' must be a finite number, got {x!r}")
+        raise CalibrationError(f"field '{where}' must be a finite number, got {_show(x)}")
     return float(x)
 
 
 def _str(x, where) -> str:
     if not isinstance(x, str):
-        raise CalibrationError(f"field '{where}' must be a string, got {x!r}")
+        raise CalibrationError(f"field '{where}' must be a string, got {_show(x)}")
     return x
 
 
 def _vector(x, where, n=3) -> np.ndarray:
     if not isinstance(x, list) or len(x) != n:
-        raise CalibrationError(f"field '{where}' must be a list of {n} numbers, got {x!r}")
+        raise CalibrationError(f"field '{where}' must be a list of {n} numbers, got {_show(x)}")
     return np.array([_num(v, f"{where}[{i}]") for i, v in enumerate(x)])
 
 
 def _matrix(x, where, rows=3, cols=3) -> np.ndarray:
     if not isinstance(x, list) or len(x) != rows:
-        raise CalibrationError(f"field '{where}' must be a list of {rows} rows, got {x!r}")
+        raise CalibrationError(f"field '{where}' must be a list of {rows} rows, got {_show(x)}")
     out = []
     for i, r in enumerate(x):
         if cols is None:
             if not isinstance(r, list) or len(r) < 1:
-                raise CalibrationError(f"field '{where}[{i}]' must be a non-empty list of numbers, got {r!r}")
+                raise CalibrationError(f"field '{where}[{i}]' must be a non-empty list of numbers, got {_show(r)}")
             if out and len(r) != len(out[0]):
                 raise CalibrationError(f"field '{where}[{i}]' has {len(r)} numbers, row 0 has {len(out[0])}")
             out.append(_vector(r, f"{where}[{i}]", len(r)))
@@ -184,7 +190,7 @@ def _from_dict(doc) -> ImuCalibration:
     if "schema" not in doc:
         raise CalibrationError("missing field 'schema'")
     if doc["schema"] != SCHEMA:
-        raise CalibrationError(f"field 'schema' must be {SCHEMA!r}, got {doc['schema']!r}")
+        raise CalibrationError(f"field 'schema' must be {SCHEMA!r}, got {_show(doc['schema'])}")
     _keys(doc, _TOP, "")
     _keys(doc["sensor"], _SENSOR, "sensor")
     sensor = {k: _str(doc["sensor"][k], f"sensor.{k}") for k in _SENSOR}
@@ -219,7 +225,7 @@ def _from_dict(doc) -> ImuCalibration:
             for k in keys:
                 v = _vector(nd[sec][k], f"noise.{sec}.{k}")
                 if np.any(v < 0):
-                    raise CalibrationError(f"field 'noise.{sec}.{k}' must be >= 0, got {nd[sec][k]!r}")
+                    raise CalibrationError(f"field 'noise.{sec}.{k}' must be >= 0, got {_show(nd[sec][k])}")
                 vals[(sec, k)] = v
         a, g = _NOISE["accelerometer"], _NOISE["gyroscope"]
         noise = NoiseModel(
