@@ -43,10 +43,11 @@ import rclpy  # noqa: E402
 from rclpy.experimental import EventsExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
 from subsea_imu_ros.bagio import ImuBagReader  # noqa: E402
 from subsea_imu_ros.conversions import Imu, Odometry, stamp_to_ns  # noqa: E402
-from subsea_imu_ros.qos import imu_subscription_qos, odometry_qos  # noqa: E402
+from subsea_imu_ros.qos import imu_subscription_qos  # noqa: E402
 
 
 def _p(**kw):
@@ -86,7 +87,8 @@ class Probe(Node):
         self.raw: dict[int, int] = {}
         self.odom: dict[int, int] = {}
         self.create_subscription(Imu, "imu/data_raw", self._raw, imu_subscription_qos("reliable"))
-        self.create_subscription(Odometry, "strapdown/odometry", self._odom, odometry_qos())
+        keep_all = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+        self.create_subscription(Odometry, "strapdown/odometry", self._odom, keep_all)
 
     def _raw(self, m):
         self.raw.setdefault(stamp_to_ns(m.header.stamp), time.monotonic_ns())
@@ -210,7 +212,11 @@ def bench_latency(rate: float, seconds: float, n_expected: int) -> dict:
         total = r.duration_ns / 1e9
     offset = 0.0
     probe, _, counts = _three_processes(rate, n_expected, offset)
-    lat = np.array([(probe.odom[t] - probe.raw[t]) / 1e6 for t in sorted(probe.odom) if t in probe.raw][:-3])
+    # states integrated live: their Imu message arrived after the alignment (the first odometry);
+    # the hang samples before it are integrated in one go when the attitude is levelled
+    t_aligned = min(probe.odom.values())
+    live = [t for t in sorted(probe.odom) if t in probe.raw and probe.raw[t] > t_aligned][:-3]
+    lat = np.array([(probe.odom[t] - probe.raw[t]) / 1e6 for t in live])
     return {**counts, "bag_s": total, "median_ms": float(np.median(lat)), "p99_ms": float(np.percentile(lat, 99)),
             "n": int(lat.size)}
 
@@ -242,13 +248,14 @@ def main(argv=None) -> int:
     print("\n".join(rows), flush=True)
     lat_rows = ["## Latency replay publish -> odometry publish (three processes)", "",
                 "| rate | sample rate | pairs | median | p99 | of which strapdown look-ahead |", "|---|---|---|---|---|---|"]
+    lat_note = ["", "Pairs: states of samples that arrived after the alignment (the ~2 s of hang before it are",
+                "integrated in one block once the attitude is levelled); the last 3 (idle flush) excluded.", ""]
     for rate in (1.0, 10.0):
         lat = bench_latency(rate, 0, n)
         lat_rows.append(f"| {rate:g} | {100 * rate:g} Hz | {lat['n']} | {lat['median_ms']:.1f} ms | {lat['p99_ms']:.1f} ms | "
                         f"{3 * 10 / rate:g} ms |")
         print(lat_rows[-1], flush=True)
-    text = "\n".join(lines + rows + lat_rows) + "\n"
-    print("\n".join(lat_rows))
+    text = "\n".join(lines + rows + lat_rows + lat_note) + "\n"
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(text)

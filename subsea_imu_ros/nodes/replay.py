@@ -37,12 +37,16 @@ from ..bagio import ImuBagReader
 from ..conversions import Clock, Imu, Temperature, clock_msg
 from ..core.errors import ConfigError, SubseaImuError
 from ..core.frames import NS_PER_S
-from ..qos import clock_qos, imu_publisher_qos, service_qos
+from ..qos import clock_qos, imu_publisher_qos
 from ._main import ExitRequest, run
 
 __all__ = ["ReplayNode", "PacingStats", "main"]
 
-FLOW_BLOCK = 64  # rate 0: messages between waits for acknowledgement
+# rate 0: messages between waits for every reliable subscriber's acknowledgement.  Losslessness
+# comes from reliable keep-all on both sides; the waits only bound the data in flight (an ack
+# round trip across processes costs up to a DDS heartbeat period: 64 -> ~55 msg/s, 16384 ->
+# ~2300 msg/s measured).
+FLOW_BLOCK = 16384
 PREFETCH = 4096  # messages read ahead of the publisher by the reader thread
 SWITCH_INTERVAL_S = 0.0005  # GIL switch interval: a due message waits at most this for the GIL
 _END = object()
@@ -86,9 +90,9 @@ class ReplayNode(Node):
         self._pubs = {r.topic: self.imu_pub}
         if r.temperature_topic:
             self._pubs[r.temperature_topic] = self.temp_pub
-        self.create_service(Trigger, "~/pause", self._srv_pause, qos_profile=service_qos())
-        self.create_service(Trigger, "~/resume", self._srv_resume, qos_profile=service_qos())
-        self.create_service(SetBool, "~/set_paused", self._srv_set_paused, qos_profile=service_qos())
+        self.create_service(Trigger, "~/pause", self._srv_pause)
+        self.create_service(Trigger, "~/resume", self._srv_resume)
+        self.create_service(SetBool, "~/set_paused", self._srv_set_paused)
         self.add_on_set_parameters_callback(P.on_set(P.REPLAY, self._apply_params))
 
         # playback state, shared with the thread under _cv
