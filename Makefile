@@ -27,8 +27,14 @@ demo: venv
 bags: venv
 	$(PY) bags/make_bags.py
 
+# the speed/accuracy tables committed in benchmarks/results/ (minutes; fuzz_nightly and the
+# endurance runs are separate: see their docstrings)
 bench: venv
-	$(PY) benchmarks/run_all.py
+	$(PY) benchmarks/bench_bagio.py --out benchmarks/results/bagio.txt
+	$(PY) benchmarks/bench_allan.py --out benchmarks/results/allan.txt
+	$(PY) benchmarks/bench_strapdown.py --out benchmarks/results/strapdown.md
+	$(PY) benchmarks/bench_accuracy.py --out benchmarks/results/accuracy.md
+	$(PY) benchmarks/bench_ros.py --out benchmarks/results/ros.md
 
 clean:
 	rm -rf build install log .pytest_cache
