@@ -47,6 +47,17 @@ IMU_QOS_CHOICES = ("sensor_data", "reliable")
 RELIABILITY_CHOICES = ("reliable", "best_effort")
 
 
+def _profile(depth: int, *, keep_all: bool = False, reliable: bool = True,
+             transient_local: bool = False) -> QoSProfile:
+    """The one constructor behind every profile below."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_ALL if keep_all else HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if transient_local else DurabilityPolicy.VOLATILE,
+    )
+
+
 def imu_publisher_qos(reliability: str = "reliable", depth: int = 1000) -> QoSProfile:
     """Publisher profile for IMU / temperature streams.
 
@@ -54,19 +65,9 @@ def imu_publisher_qos(reliability: str = "reliable", depth: int = 1000) -> QoSPr
     samples (``depth`` then only sizes the resource limits); ``best_effort`` is KEEP_LAST(depth).
     """
     if reliability == "reliable":
-        return QoSProfile(
-            history=HistoryPolicy.KEEP_ALL,
-            depth=depth,
-            reliability=ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.VOLATILE,
-        )
+        return _profile(depth, keep_all=True)
     if reliability == "best_effort":
-        return QoSProfile(
-            history=HistoryPolicy.KEEP_LAST,
-            depth=depth,
-            reliability=ReliabilityPolicy.BEST_EFFORT,
-            durability=DurabilityPolicy.VOLATILE,
-        )
+        return _profile(depth, reliable=False)
     raise ConfigError(f"qos_reliability must be one of {RELIABILITY_CHOICES}, got {reliability!r}")
 
 
@@ -75,50 +76,25 @@ def imu_subscription_qos(kind: str = "sensor_data") -> QoSProfile:
     if kind == "sensor_data":
         return qos_profile_sensor_data
     if kind == "reliable":
-        return QoSProfile(
-            history=HistoryPolicy.KEEP_ALL,
-            depth=1000,
-            reliability=ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.VOLATILE,
-        )
+        return _profile(1000, keep_all=True)
     raise ConfigError(f"imu_qos must be one of {IMU_QOS_CHOICES}, got {kind!r}")
 
 
 def latched_qos() -> QoSProfile:
     """Transient-local, reliable, depth 1: the last Path / summary for late joiners."""
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=1,
-        reliability=ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL,
-    )
+    return _profile(1, transient_local=True)
 
 
 def clock_qos() -> QoSProfile:
     """``/clock``: reliable, volatile, depth 10 (matches rclpy's time-source subscription)."""
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=10,
-        reliability=ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.VOLATILE,
-    )
+    return _profile(10)
 
 
 def odometry_qos() -> QoSProfile:
     """Odometry: reliable, volatile, KEEP_LAST(100)."""
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=100,
-        reliability=ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.VOLATILE,
-    )
+    return _profile(100)
 
 
 def service_qos() -> QoSProfile:
     """Services: reliable, volatile, KEEP_ALL (no pending request is dropped, however many clients)."""
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_ALL,
-        depth=1000,
-        reliability=ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.VOLATILE,
-    )
+    return _profile(1000, keep_all=True)
