@@ -149,7 +149,11 @@ def test_replay_killed_mid_bag_leaves_the_bag_unchanged_and_playable(colcon_inst
     n = len(read_imu(drop_bag))
     again = Proc(colcon_install, ros_env, "replay", f"bag:={drop_bag}", "rate:=0.0")
     again.wait_for("end of bag", 120)
-    assert again.stop() == 0
+    # without loop the replay exits by itself at the end of the bag: wait for that exit (a SIGINT
+    # sent while it is already shutting down raced with rclpy restoring the default handler)
+    code = again.p.wait(timeout=60)
+    again._t.join(timeout=5)
+    assert code == 0, again.out
     assert f"end of bag: {n} Imu messages" in again.out, again.out
     assert "Traceback" not in again.out
 
