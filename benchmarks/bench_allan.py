@@ -9,36 +9,23 @@ The ratio is allantools time / our time (>= 1.0 means we are no slower).  Also c
 
 from __future__ import annotations
 
-import argparse
 import platform
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import allantools
+from _common import best_of, emit, parser
 
 from subsea_imu_ros.core.allan import allan_deviation, tau_m_list
 
 
-def best_of(fn, repeat):
-    best, out = float("inf"), None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
-
-
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--samples", type=int, default=1_000_000)
-    ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--out", type=Path, default=None, help="also write the table to this file")
-    args = ap.parse_args(argv)
+    args = parser(__doc__, "--samples", 1_000_000).parse_args(argv)
     fs, n = 100.0, args.samples
     rng = np.random.default_rng(0)
     y = rng.standard_normal((n, 6)) * [1e-3, 1e-3, 1e-3, 2e-2, 2e-2, 2e-2] + [0.01, -0.02, 0.0, 0.1, 0.2, 9.8]
@@ -46,11 +33,12 @@ def main(argv=None) -> int:
     for mode in ("octave", "dense"):
         m = tau_m_list(n, fs, mode)
         taus = "octave" if mode == "octave" else m / fs
-        t_ours, ours = best_of(lambda: allan_deviation(y, fs, mode), args.repeat)  # noqa: B023
-        t_ref, ref = best_of(
+        mine = best_of(lambda: allan_deviation(y, fs, mode), args.repeat)  # noqa: B023
+        theirs = best_of(
             lambda: [allantools.oadev(y[:, a], rate=fs, data_type="freq", taus=taus) for a in range(6)],  # noqa: B023
             args.repeat,
         )
+        t_ours, ours, t_ref, ref = mine.wall_s, mine.result, theirs.wall_s, theirs.result
         rel = max(float(np.max(np.abs(ours.adev[:, a] / ref[a][1] - 1.0))) for a in range(6))
         rows.append((mode, len(m), t_ref, t_ours, t_ref / t_ours, rel))
     lines = [
@@ -61,10 +49,7 @@ def main(argv=None) -> int:
     ]
     for mode, k, tr, to, ratio, rel in rows:
         lines.append(f"{mode:<8} {k:>5d} {tr:>12.3f} {to:>8.3f} {ratio:>6.2f} {rel:>12.1e}")
-    text = "\n".join(lines)
-    print(text)
-    if args.out:
-        args.out.write_text(text + "\n")
+    emit(lines, args.out)
     return 0 if all(r[4] >= 1.0 for r in rows) else 1
 
 

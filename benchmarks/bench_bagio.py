@@ -11,20 +11,20 @@ Best of ``--repeat`` runs, messages per second.  Also checks the read data equal
 
 from __future__ import annotations
 
-import argparse
 import os
 import platform
 import shutil
 import sys
 import tempfile
-import time
 from importlib.metadata import version
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from _common import best_of, emit, parser
 from rosbags.highlevel import AnyReader
 
 from subsea_imu_ros import bagio
@@ -39,23 +39,14 @@ def samples(n: int) -> ImuSamples:
                       omega_cov=cov * 1e-6, f_cov=cov * 1e-4)
 
 
-def best_of(fn, repeat, before=None):
-    best, out = float("inf"), None
-    for _ in range(repeat):
-        if before:
-            before()
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
+def timed(fn, repeat, before=None):
+    """(best wall seconds, result) of ``fn`` (benchmarks/_common.best_of)."""
+    run = best_of(fn, repeat, before)
+    return run.wall_s, run.result
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--messages", type=int, default=100_000)
-    ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--out", type=Path, default=None, help="also write the table to this file")
-    args = ap.parse_args(argv)
+    args = parser(__doc__, "--messages", 100_000).parse_args(argv)
     n = args.messages
     imu = samples(n)
     lines = [
@@ -74,36 +65,33 @@ def main(argv=None) -> int:
                 elif path.exists():
                     path.unlink()
 
-            t_w, _ = best_of(lambda path=path, storage=storage: bagio.write_imu_bag(path, imu, storage=storage),
-                             args.repeat, before=remove)
-            t_r, back = best_of(lambda path=path: bagio.read_imu(path), args.repeat)
+            t_w, _ = timed(lambda path=path, storage=storage: bagio.write_imu_bag(path, imu, storage=storage),
+                          args.repeat, before=remove)
+            t_r, back = timed(lambda path=path: bagio.read_imu(path), args.repeat)
 
             def blocks(path=path):
                 with bagio.ImuBagReader(path) as r:
                     return sum(len(b) for b in r.iter_blocks(8192))
 
-            t_b, nb = best_of(blocks, args.repeat)
+            t_b, nb = timed(blocks, args.repeat)
 
             def raw(path=path):
                 with bagio.ImuBagReader(path) as r:
                     return sum(1 for _ in r.iter_raw())
 
-            t_x, nx = best_of(raw, args.repeat)
+            t_x, nx = timed(raw, args.repeat)
 
             def deser(path=path):
                 with AnyReader([path], default_typestore=bagio.jazzy_typestore()) as r:
                     return sum(1 for c, _, raw in r.messages() if r.deserialize(raw, c.msgtype) is not None)
 
-            t_d, nd = best_of(deser, args.repeat)
+            t_d, nd = timed(deser, args.repeat)
             size = sum(f.stat().st_size for f in ([path] if path.is_file() else path.iterdir())) / 1e6
             equal = (nb == nd == nx == n and np.array_equal(back.t_ns, imu.t_ns) and np.array_equal(back.f_b, imu.f_b)
                      and np.array_equal(back.omega_cov, imu.omega_cov))
             lines.append(f"{storage:8} {n / t_w:10.0f} {n / t_r:10.0f} {n / t_b:12.0f} {n / t_x:9.0f} {n / t_d:14.0f} "
                          f"{size:6.1f} {equal}")
-    text = "\n".join(lines)
-    print(text)
-    if args.out:
-        args.out.write_text(text + "\n")
+    emit(lines, args.out)
     return 0
 
 

@@ -13,12 +13,10 @@
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import platform
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +24,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "test"))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
+from _common import best_of, emit, parser  # noqa: E402
 from strapdown_motion import coning, mean_over_intervals, samples, spinning_tilted, tumbling  # noqa: E402
 
 from subsea_imu_ros.core import angles  # noqa: E402
@@ -37,18 +37,6 @@ from subsea_imu_ros.core.frames import STANDARD_GRAVITY_MPS2 as G  # noqa: E402
 
 def att_deg(a, b):
     return np.degrees(Q.angle_between(a, b))
-
-
-def best_of(fn, repeat):
-    """(best CPU seconds of this process, best wall seconds, result).  CPU time is the one-core
-    figure on a shared machine; wall time is reported beside it."""
-    cpu, wall, out = float("inf"), float("inf"), None
-    for _ in range(repeat):
-        c0, w0 = time.process_time(), time.perf_counter()
-        out = fn()
-        cpu = min(cpu, time.process_time() - c0)
-        wall = min(wall, time.perf_counter() - w0)
-    return cpu, wall, out
 
 
 def floor_section(lines):
@@ -202,8 +190,9 @@ def speed_section(lines, n, repeat):
     rows = []
 
     def rate(label, m, fn, rep, computes):
-        cpu, wall, _ = best_of(fn, rep)
-        rows.append((label, m, m / cpu, m / wall, computes))
+        # CPU time is the one-core figure on a shared machine; wall time is reported beside it
+        run = best_of(fn, rep)
+        rows.append((label, m, m / run.cpu_s, m / run.wall_s, computes))
 
     rate("ours: `integrate` batch (default: cubic + coning + sculling), uniform stamps", n, lambda: S.integrate(imu, q0), repeat,
          "attitude, velocity, position")
@@ -272,11 +261,7 @@ def speed_section(lines, n, repeat):
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--samples", type=int, default=1_000_000)
-    ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--out", type=Path, default=None, help="also write the table to this file")
-    args = ap.parse_args(argv)
+    args = parser(__doc__, "--samples", 1_000_000).parse_args(argv)
     load = os.getloadavg()
     lines = ["# Strapdown (Algorithm II): accuracy and speed", "",
              f"`benchmarks/bench_strapdown.py --samples {args.samples}`; Python {platform.python_version()}, "
@@ -285,10 +270,7 @@ def main(argv=None) -> int:
     floor_section(lines)
     real_section(lines)
     speed_section(lines, args.samples, args.repeat)
-    text = "\n".join(lines)
-    print(text)
-    if args.out:
-        args.out.write_text(text + "\n")
+    emit(lines, args.out)
     return 0
 
 
