@@ -34,23 +34,12 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "test"))
 
-from _launch_sim import CASES, bench_calibration, mems_drop  # noqa: E402
+from _launch_sim import CASES, bench_calibration, mems_drop, random_cases  # noqa: E402
 
 from subsea_imu_ros.core.angles import angle_diff_deg  # noqa: E402
 from subsea_imu_ros.core.sensor_model import preset  # noqa: E402
 from subsea_imu_ros.core.simulate import simulate_session  # noqa: E402
 from subsea_imu_ros.core.summary import compute_launch_summary  # noqa: E402
-
-
-def random_cases(n: int, first_seed: int = 101) -> list[dict]:
-    rng = np.random.default_rng(2026)
-    out = []
-    for k in range(n):
-        out.append(dict(seed=first_seed + k, final_inclination_deg=float(rng.uniform(2.0, 8.0)),
-                        final_azimuth_deg=float(rng.uniform(0, 360)), initial_azimuth_deg=float(rng.uniform(0, 360)),
-                        terminal_velocity_mps=float(rng.uniform(24.0, 29.0)), spin_rate_dps=float(rng.uniform(60, 120)),
-                        sway_amplitude_deg=float(rng.uniform(0.0, 1.0))))
-    return out
 
 
 def errors(s: dict, tr: dict) -> dict:

@@ -46,6 +46,19 @@ CASES = [
 ]
 
 
+def random_cases(n: int, first_seed: int = 101) -> list[dict]:
+    """``n`` further drop geometries (seeds ``first_seed``..): inclination 2-8 deg, any azimuths,
+    24-29 m/s, 60-120 deg/s of spin, 0-1 deg of hang sway (benchmarks/bench_accuracy.py)."""
+    rng = np.random.default_rng(2026)
+    out = []
+    for k in range(n):
+        out.append(dict(seed=first_seed + k, final_inclination_deg=float(rng.uniform(2.0, 8.0)),
+                        final_azimuth_deg=float(rng.uniform(0, 360)), initial_azimuth_deg=float(rng.uniform(0, 360)),
+                        terminal_velocity_mps=float(rng.uniform(24.0, 29.0)), spin_rate_dps=float(rng.uniform(60, 120)),
+                        sway_amplitude_deg=float(rng.uniform(0.0, 1.0))))
+    return out
+
+
 def bench_calibration(seed: int, workdir: Path, *, keep_bias: bool = False):
     """ImuCalibration of unit ``seed`` fitted from simulated bench bags (biases zeroed by default)."""
     from subsea_imu_ros.cli.calibrate import calibrate_sessions

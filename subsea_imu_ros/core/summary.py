@@ -13,8 +13,13 @@ Pipeline of :func:`compute_launch_summary` (every step is a core function of its
 5. Algorithm II (:mod:`.strapdown`) on the corrected samples -> ``strapdown``: levelling at the end
    of the hang window (the up direction fitted together with the accelerometer bias, see
    :mod:`.inrun_bias`), the heading fixed to ``initial_azimuth_deg`` at the release, velocity and
-   position started at rest (0) at the end of the hang window; results read at the rest start.  ``final_position_m`` is in the published frame (``nav_frame``), relative to the
-   hang (the IMU does not move before the release).
+   position started at rest (0) at the end of the hang window; then (beyond the seed) the
+   fixed-interval smoother of :mod:`.fixed_interval` (zero velocity and accelerometer levelling
+   at the rest start, spread back over the fall): the final tilt is observed, heading stays the
+   integrated gyro's.  Results read at the rest start of the smoothed trajectory;
+   ``strapdown.smoother`` holds the method and the unsmoothed values.  ``final_position_m`` is in
+   the published frame (``nav_frame``), relative to the hang (the IMU does not move before the
+   release).
 6. warnings from every check in :data:`WARNING_CHECKS` (add a function there to add a warning).
 
 "uncorrected" means without the *in-run* bias correction; a bench calibration, when given, is
@@ -63,11 +68,14 @@ class StrapdownResult:
     final_heading_deg: float
     terminal_velocity_mps: float
     final_position_m: list[float]
-    speed_at_rest_mps: float
-    trajectory: object  # core.strapdown.Trajectory (ENU), from the end of the hang window
+    speed_at_rest_mps: float  # of the unsmoothed strapdown: the drift check (seed Fig. 7)
+    trajectory: object  # core.strapdown.Trajectory (ENU), from the end of the hang window (smoothed if smoother)
+    raw_trajectory: object = None  # the strapdown before the smoother (== trajectory without it)
+    unsmoothed: dict | None = None  # the five result fields read from raw_trajectory (None: no smoother)
+    smoother: str | None = None  # the method (core.fixed_interval.METHOD), None when not applied
 
     def to_dict(self) -> dict:
-        return {
+        out = {
             "final_inclination_deg": self.final_inclination_deg,
             "final_azimuth_deg": self.final_azimuth_deg,
             "final_heading_deg": self.final_heading_deg,
@@ -75,6 +83,9 @@ class StrapdownResult:
             "final_position_m": list(self.final_position_m),
             "speed_at_rest_mps": self.speed_at_rest_mps,
         }
+        if self.smoother is not None:
+            out["smoother"] = {"method": self.smoother, "unsmoothed": dict(self.unsmoothed or {})}
+        return out
 
 
 def _rot_about_up(angle_rad: float) -> np.ndarray:
@@ -89,8 +100,10 @@ def algorithm_two(
     initial_azimuth_deg: float = 0.0,
     gravity_mps2: float = STANDARD_GRAVITY_MPS2,
     nav_frame: str = "enu",
+    smoother: bool = True,
 ) -> StrapdownResult:
-    """Quaternion strapdown (core.strapdown) on the bias-corrected samples (see module docstring)."""
+    """Quaternion strapdown (core.strapdown) on the bias-corrected samples (see module docstring);
+    ``smoother=False``: the seed's Algorithm II alone (no fixed-interval smoother)."""
     from .strapdown import align, integrate
 
     cor = biases.apply(imu)
@@ -116,6 +129,30 @@ def algorithm_two(
     t = traj.t_ns
     i_rel = int(np.searchsorted(t, cor.t_ns[rel]))
     i_rest = min(int(np.searchsorted(t, cor.t_ns[r0])), len(t) - 1)
+    raw = _read_results(traj, i_rel, i_rest, nav_frame)
+    smoothed, method = traj, None
+    if smoother:
+        from .fixed_interval import METHOD, noise_from_biases, rts_smooth
+
+        r0b, r1b = biases.rest_window
+        noise = noise_from_biases(cor, biases, gravity_mps2=gravity_mps2)
+        smoothed = rts_smooth(traj, cor[k_start:], i_rest, cor.f_b[r0b:r1b].mean(axis=0), noise,
+                              gravity_mps2=gravity_mps2).trajectory
+        method = METHOD
+    res = _read_results(smoothed, i_rel, i_rest, nav_frame)
+    return StrapdownResult(
+        **res,
+        speed_at_rest_mps=float(np.linalg.norm(traj.v_n[i_rest])),
+        trajectory=smoothed,
+        raw_trajectory=traj,
+        unsmoothed=raw if smoother else None,
+        smoother=method,
+    )
+
+
+def _read_results(traj, i_rel: int, i_rest: int, nav_frame: str) -> dict:
+    """The five strapdown result fields from a trajectory: attitude, position at the rest start,
+    the largest speed from the release to it."""
     speed = np.linalg.norm(traj.v_n, axis=1)
     q_end = np.asarray(traj.q_nb)[i_rest]
     incl = float(angles.inclination_deg(q_end))
@@ -123,15 +160,13 @@ def algorithm_two(
     p_end = np.asarray(traj.p_n)[i_rest]
     if nav_frame == "ned":
         p_end = C_ENU_NED @ p_end
-    return StrapdownResult(
-        final_inclination_deg=incl,
-        final_azimuth_deg=az,
-        final_heading_deg=float(angles.heading_deg(q_end)),
-        terminal_velocity_mps=float(speed[i_rel:i_rest + 1].max()),
-        final_position_m=[float(x) for x in p_end],
-        speed_at_rest_mps=float(speed[i_rest]),
-        trajectory=traj,
-    )
+    return {
+        "final_inclination_deg": incl,
+        "final_azimuth_deg": az,
+        "final_heading_deg": float(angles.heading_deg(q_end)),
+        "terminal_velocity_mps": float(speed[i_rel:i_rest + 1].max()),
+        "final_position_m": [float(x) for x in p_end],
+    }
 
 
 # -- warnings -------------------------------------------------------------------------------------
