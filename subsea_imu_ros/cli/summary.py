@@ -94,25 +94,32 @@ def run(args) -> int:
 
         calibration = load_calibration(args.calibration)
     from .. import bagio
-    from ..core.summary import compute_launch_summary
+    from ..core.launch_window import LaunchWindow
+    from ..core.summary import validate_summary_args
     from .progress import progress_bar
 
-    with progress_bar(2, "summary", enabled=not args.json) as bar:  # long bags: seconds per stage
+    validate_summary_args(args.initial_azimuth_deg, args.gravity_mps2, args.nav_frame)
+    # the bag is streamed in blocks through a bounded launch window (core.launch_window): memory does
+    # not grow with the recording's length, and the result equals compute_launch_summary on the whole
+    with progress_bar(2, "summary", enabled=not args.json) as bar:
         bar.set_description("reading bag")
         with bagio.ImuBagReader(args.bag, args.topic) as reader:
             topic = reader.topic
-            imu = reader.read_all()
             temperature = reader.read_temperature() if (calibration is not None and reader.temperature_topic) else None
+            transform = None if calibration is None else (lambda b: calibration.apply(b, temperature_c=temperature))
+            window = LaunchWindow(gravity_mps2=args.gravity_mps2, transform=transform)
+            frames: set[str] = set()
+            for block in reader.iter_blocks():
+                frames.add(block.frame_id)
+                window.update(block)
+            if len(frames) > 1:  # as bagio.read_all refuses it: one body frame per summary
+                from ..core.errors import DataError
+
+                raise DataError(f"{topic} changes frame_id ({', '.join(sorted(frames))}); read it with iter_blocks")
         bar.update(1)
-        bar.set_description(f"segmentation, biases, strapdown ({len(imu)} samples)")
-        summary = compute_launch_summary(
-            imu,
-            initial_azimuth_deg=args.initial_azimuth_deg,
-            calibration=calibration,
-            temperature=temperature,
-            gravity_mps2=args.gravity_mps2,
-            nav_frame=args.nav_frame,
-        )
+        bar.set_description(f"segmentation, biases, strapdown ({window.samples} samples, {window.retained} kept)")
+        summary = window.summary(initial_azimuth_deg=args.initial_azimuth_deg, nav_frame=args.nav_frame,
+                                 calibrated=calibration is not None)
         bar.update(1)
     if args.json:
         print(json.dumps(summary, allow_nan=False))

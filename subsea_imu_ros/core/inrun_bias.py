@@ -141,6 +141,7 @@ def estimate_inrun_biases(
     hang_vertical_sigma_deg: float | None = 0.1,
     hang_span_s: float | None = None,
     propagate: Callable[[ImuSamples], np.ndarray] | None = None,
+    interval_s: float | None = None,
 ) -> InRunBiases:
     """Gyro and accelerometer biases from a recording's motionless windows.
 
@@ -157,6 +158,9 @@ def estimate_inrun_biases(
     still moved (seed 4 of the accuracy benchmark, error-free sensor, 1 deg sway: 0.18 mg of mean
     acceleration, 1.0 mg of accelerometer bias, 0.008 deg of inclination in Algorithm I; 0.02 deg
     on seed 102; untrimmed: 0.0005 deg).
+    ``interval_s``: the nominal sample interval for the attitude random walk of the propagation
+    (default: the median interval of ``imu``; the launch summary passes the whole recording's when
+    ``imu`` is only the window around the launch).
     """
     n = len(imu)
     if n < 3:
@@ -208,7 +212,7 @@ def estimate_inrun_biases(
         C0j = Q.to_matrix(q0j)
         y0 = np.einsum("nij,nj->ni", C0j, imu.f_b[hang[0]:rest[1]])
         # angle random walk of the propagation from the hang to the rest: sigma_phi = sigma_g sqrt(T dt)
-        dt = float(np.median(np.diff(imu.t_ns))) / NS_PER_S
+        dt = float(np.median(np.diff(imu.t_ns))) / NS_PER_S if interval_s is None else float(interval_s)
         t_span = (imu.t_ns[rest[0]] - imu.t_ns[hang[1] - 1]) / NS_PER_S
         sigma_phi = float(np.sqrt(np.mean(sigma_b_g**2)) * np.sqrt(om.shape[0]) * np.sqrt(max(t_span, 0.0) * dt))
         windows = []

@@ -509,3 +509,317 @@ class SampleFilter:
             self.last_t_ns = int(kept_t[-1])
             self.accepted += int(kept_t.size)
         return block if keep.all() else block[keep]
+
+
+# -- streaming report ---------------------------------------------------------------------------
+class _Runs:
+    """Runs of consecutive samples meeting a condition, tracked across blocks: closed runs of at
+    least ``min_run`` samples as (n, t_start_ns, t_end_ns), and the run still open at the end."""
+
+    __slots__ = ("min_run", "closed", "open")
+
+    def __init__(self, min_run: int) -> None:
+        self.min_run = min_run
+        self.closed: list[tuple[int, int, int]] = []
+        self.open: tuple[int, int, int] | None = None
+
+    def reset(self) -> None:
+        self.closed = []
+        self.open = None
+
+    def feed(self, mask: np.ndarray, t: np.ndarray) -> None:
+        runs = _runs(mask)
+        if self.open is not None and not (runs and runs[0][0] == 0):
+            self._close(self.open)
+            self.open = None
+        for k, (i0, i1) in enumerate(runs):
+            n, t0 = i1 - i0, int(t[i0])
+            if k == 0 and i0 == 0 and self.open is not None:
+                n, t0 = self.open[0] + n, self.open[1]
+                self.open = None
+            run = (n, t0, int(t[i1 - 1]))
+            if i1 == mask.size:
+                self.open = run
+            else:
+                self._close(run)
+
+    def _close(self, run) -> None:
+        if run[0] >= self.min_run:
+            self.closed.append(run)
+
+    def all(self) -> list[tuple[int, int, int]]:
+        out = list(self.closed)
+        if self.open is not None and self.open[0] >= self.min_run:
+            out.append(self.open)
+        return out
+
+
+class _Extreme:
+    """Runs pinned at the running maximum (``sign`` +1) or minimum (-1) of one channel."""
+
+    __slots__ = ("sign", "value", "runs")
+
+    def __init__(self, sign: int, min_run: int) -> None:
+        self.sign = sign
+        self.value = -np.inf
+        self.runs = _Runs(min_run)
+
+    def feed(self, x: np.ndarray, t: np.ndarray) -> None:
+        m = float((self.sign * x).max())
+        if m > self.value:  # a new extreme: runs at the old one no longer count
+            self.value = m
+            self.runs.reset()
+        self.runs.feed(self.sign * x == self.value, t)
+
+
+class QualityAccumulator:
+    """:func:`check_samples` / :func:`clean_samples` for a record fed in blocks of any size.
+
+    ``update(block) -> usable samples of the block`` (what :func:`clean_samples` keeps of the
+    whole record, in order) and ``report() -> QualityReport`` at any time, equal to
+    ``check_samples`` of everything fed so far (same counts, gaps, rate changes and saturation
+    runs; ``report`` does not change the state).  Memory is bounded by the record's *distinct*
+    stamp intervals (for the exact median; a few per regular stream, up to the jitter's range in
+    ns for a jittered one), the current and previous :data:`BLOCK` of intervals, and the events
+    found (gaps, rate changes, saturation runs), not by the number of samples.
+    """
+
+    def __init__(self, *, gap_factor: float = GAP_FACTOR, accel_limit_mps2: float | None = None,
+                 gyro_limit_radps: float | None = None, min_saturation_run: int = MIN_SATURATION_RUN) -> None:
+        from .errors import ConfigError
+
+        if not gap_factor > 1.0:
+            raise ConfigError(f"gap_factor must be > 1, got {gap_factor}")
+        for name, lim in (("accel_limit_mps2", accel_limit_mps2), ("gyro_limit_radps", gyro_limit_radps)):
+            if lim is not None and not (np.isfinite(lim) and lim > 0):
+                raise ConfigError(f"{name} must be a positive number or None, got {lim}")
+        self.gap_factor = float(gap_factor)
+        self.accel_limit_mps2 = accel_limit_mps2
+        self.gyro_limit_radps = gyro_limit_radps
+        self.min_run = int(min_saturation_run)
+        self.samples = self.nonfinite = self.duplicates = self.backwards = 0
+        self.out_of_order_dropped = self.usable = 0
+        self._largest_back_ns = 0
+        self.t_first_ns: int | None = None
+        self._last_raw_t: int | None = None
+        self._max_t: int | None = None  # latest usable stamp (= running maximum of finite stamps)
+        # intervals of the usable samples: exact median from the distinct values and their counts
+        self._dt_vals = np.zeros(0, np.int64)
+        self._dt_cnts = np.zeros(0, np.int64)
+        self._dt_stage: list[np.ndarray] = []
+        self._dt_staged = 0
+        # BLOCK-interval blocks: (dts, start stamps, median) of the full block not yet evaluated,
+        # the partial block being filled, the median of the block before the pending one
+        self._pending: tuple[np.ndarray, np.ndarray, float] | None = None
+        self._part_dt = np.zeros(0, np.int64)
+        self._part_t0 = np.zeros(0, np.int64)
+        self._prev_med: float | None = None
+        self._n_full = 0
+        self._gaps: list[Gap] = []
+        self._rc_cur: float | None = None
+        self._rc_next = 1
+        self._rc: list[RateChange] = []
+        self._blk_first_t: dict[int, int] = {}
+        self._blk_med: dict[int, float] = {}
+        # saturation trackers per (sensor, axis)
+        self._sat: dict[tuple[str, int], list] = {}
+        for sensor, limit in (("accelerometer", accel_limit_mps2), ("gyro", gyro_limit_radps)):
+            for ax in range(3):
+                self._sat[(sensor, ax)] = ([_Runs(self.min_run), _Runs(self.min_run)] if limit is not None
+                                           else [_Extreme(+1, self.min_run), _Extreme(-1, self.min_run)])
+
+    # -- feeding ----------------------------------------------------------------------------------
+    def update(self, block: ImuSamples) -> ImuSamples:
+        n = len(block)
+        if n == 0:
+            return block
+        t = block.t_ns
+        if self.t_first_ns is None:
+            self.t_first_ns = int(t[0])
+        self.samples += n
+        # raw consecutive intervals (non-finite samples included), as check_samples counts them
+        dt_all = np.diff(t) if self._last_raw_t is None else np.diff(np.concatenate([[self._last_raw_t], t]))
+        self.duplicates += int(np.count_nonzero(dt_all == 0))
+        back = dt_all[dt_all < 0]
+        if back.size:
+            self.backwards += int(back.size)
+            self._largest_back_ns = max(self._largest_back_ns, int(-back.min()))
+        self._last_raw_t = int(t[-1])
+        finite = np.isfinite(block.omega_b).all(axis=1) & np.isfinite(block.f_b).all(axis=1)
+        lowest = np.iinfo(np.int64).min
+        prev = np.int64(lowest if self._max_t is None else self._max_t)
+        tf = np.where(finite, t, lowest)
+        run_max = np.maximum.accumulate(np.concatenate([[prev], tf]))[:-1]
+        keep = finite & (t > run_max)
+        self.nonfinite += int(n - finite.sum())
+        self.out_of_order_dropped += int(finite.sum() - keep.sum())
+        self.usable += int(keep.sum())
+        cleaned = block if keep.all() else block[keep]
+        if len(cleaned):
+            tc = cleaned.t_ns
+            starts = tc if self._max_t is None else np.concatenate([[self._max_t], tc])
+            self._intervals(np.diff(starts), starts[:-1])
+            self._max_t = int(tc[-1])
+            self._saturation(cleaned)
+        return cleaned
+
+    def _intervals(self, dt: np.ndarray, t0: np.ndarray) -> None:
+        if dt.size == 0:
+            return
+        self._dt_stage.append(dt.astype(np.int64))
+        self._dt_staged += dt.size
+        if self._dt_staged >= 65536:
+            self._merge_dt()
+        dts = np.concatenate([self._part_dt, dt])
+        t0s = np.concatenate([self._part_t0, t0])
+        k = 0
+        while dts.size - k >= BLOCK:
+            bd, bt = dts[k:k + BLOCK], t0s[k:k + BLOCK]
+            self._full_block(bd.copy(), bt.copy(), float(np.median(bd)))
+            k += BLOCK
+        self._part_dt, self._part_t0 = dts[k:].copy(), t0s[k:].copy()
+
+    def _full_block(self, dts, t0s, med) -> None:
+        j = self._n_full
+        self._blk_first_t[j] = int(t0s[0])
+        self._blk_med[j] = med
+        if self._rc_cur is None:
+            self._rc_cur = med
+        if self._pending is not None:  # block j-1 has both neighbours now
+            pd, pt, pm = self._pending
+            self._gaps.extend(self._block_gaps(pd, pt, max(self._prev_med if self._prev_med is not None else pm,
+                                                           pm, med)))
+            self._prev_med = pm
+        self._pending = (dts, t0s, med)
+        self._n_full = j + 1
+        # rate change test of block k = j - 1 against block j (both final)
+        self._rc_step(j - 1, final=True)
+        for old in [b for b in self._blk_med if b < j - 2]:
+            del self._blk_med[old], self._blk_first_t[old]
+
+    def _rc_step(self, k: int, *, final: bool, state=None):
+        """One step of quality._rate_changes at block k (needs medians k and k+1)."""
+        cur, nxt, out = state if state is not None else (self._rc_cur, self._rc_next, self._rc)
+        if k < 1 or k != nxt:
+            return cur, nxt, out
+        a, b = self._blk_med[k], self._blk_med[k + 1] if (k + 1) in self._blk_med else None
+        if b is None:
+            return cur, nxt, out
+        if (abs(a / cur - 1.0) > RATE_CHANGE_TOLERANCE and abs(b / cur - 1.0) > RATE_CHANGE_TOLERANCE
+                and abs(b / a - 1.0) <= RATE_CHANGE_TOLERANCE):
+            out.append(RateChange(self._blk_first_t[k], NS_PER_S / cur, NS_PER_S / b))
+            cur, nxt = b, k + 2
+        else:
+            nxt = k + 1
+        if state is None:
+            self._rc_cur, self._rc_next = cur, nxt
+        return cur, nxt, out
+
+    def _block_gaps(self, dts, t0s, ref: float) -> list[Gap]:
+        idx = np.flatnonzero(dts > self.gap_factor * ref)
+        return [Gap(int(t0s[i]), int(dts[i]), float(dts[i] - ref) / NS_PER_S) for i in idx]
+
+    def _saturation(self, imu: ImuSamples) -> None:
+        t = imu.t_ns
+        for (sensor, ax), trackers in self._sat.items():
+            x = (imu.f_b if sensor == "accelerometer" else imu.omega_b)[:, ax]
+            limit = self.accel_limit_mps2 if sensor == "accelerometer" else self.gyro_limit_radps
+            if limit is not None:
+                trackers[0].feed(x >= limit, t)
+                trackers[1].feed(x <= -limit, t)
+            else:
+                for tr in trackers:
+                    tr.feed(x, t)
+
+    def _merge_dt(self) -> None:
+        if not self._dt_stage:
+            return
+        vals = np.concatenate([self._dt_vals, *self._dt_stage])
+        cnts = np.concatenate([self._dt_cnts, *[np.ones(s.size, np.int64) for s in self._dt_stage]])
+        u, inv = np.unique(vals, return_inverse=True)
+        self._dt_vals, self._dt_cnts = u, np.bincount(inv, weights=cnts, minlength=u.size).astype(np.int64)
+        self._dt_stage, self._dt_staged = [], 0
+
+    # -- results ----------------------------------------------------------------------------------
+    def median_interval_ns(self) -> float | None:
+        """``float(np.median(dt))`` of the usable samples' intervals (None with fewer than two)."""
+        self._merge_dt()
+        total = int(self._dt_cnts.sum())
+        if total == 0:
+            return None
+        cum = np.cumsum(self._dt_cnts)
+        if total % 2:
+            return float(self._dt_vals[int(np.searchsorted(cum, total // 2, side="right"))])
+        a = float(self._dt_vals[int(np.searchsorted(cum, total // 2 - 1, side="right"))])
+        b = float(self._dt_vals[int(np.searchsorted(cum, total // 2, side="right"))])
+        return (a + b) / 2.0
+
+    def sample_rate_hz(self) -> float:
+        """``ImuSamples.sample_rate_hz()`` of the usable samples fed so far."""
+        m = self.median_interval_ns()
+        return float(NS_PER_S / np.float64(m)) if m is not None and m > 0 else float("nan")
+
+    def report(self) -> QualityReport:
+        fields_: dict = {
+            "samples": self.samples, "nonfinite": self.nonfinite, "duplicates": self.duplicates,
+            "backwards": self.backwards, "largest_step_back_s": self._largest_back_ns / NS_PER_S,
+            "out_of_order_dropped": self.out_of_order_dropped, "usable": self.usable,
+            "gap_factor": self.gap_factor, "t_first_ns": self.t_first_ns,
+        }
+        if self.usable >= 2:
+            fields_["nominal_interval_s"] = self.median_interval_ns() / NS_PER_S
+            gaps = list(self._gaps)
+            # the blocks still waiting for a neighbour: the last one is its own right neighbour
+            tail = ([self._pending] if self._pending is not None else []) + (
+                [(self._part_dt, self._part_t0, float(np.median(self._part_dt)))] if self._part_dt.size else [])
+            meds = [b[2] for b in tail]
+            left = self._prev_med if self._prev_med is not None else meds[0]
+            for k, (dts, t0s, med) in enumerate(tail):
+                lm = left if k == 0 else meds[k - 1]
+                rm = meds[k + 1] if k + 1 < len(meds) else med
+                gaps += self._block_gaps(dts, t0s, max(lm, med, rm))
+            fields_["gaps"] = tuple(gaps)
+            fields_["rate_changes"] = tuple(self._rate_changes_now())
+        sat: list[SaturationRun] = []
+        for (sensor, ax), trackers in self._sat.items():
+            limit = self.accel_limit_mps2 if sensor == "accelerometer" else self.gyro_limit_radps
+            floor = _AUTO_FLOOR_ACCEL_MPS2 if sensor == "accelerometer" else _AUTO_FLOOR_GYRO_RADPS
+            if limit is not None:
+                tests = [(trackers[0].all(), float(limit)), (trackers[1].all(), -float(limit))]
+            else:
+                hi, lo = trackers
+                tests = [(hi.runs.all(), hi.value)]
+                if -lo.value != hi.value:
+                    tests.append((lo.runs.all(), -lo.value))
+                tests = [(r, float(v)) for r, v in tests if np.isfinite(v) and abs(v) >= floor]
+            for runs, value in tests:
+                sat += [SaturationRun(sensor, ax, value, n, t0, t1) for n, t0, t1 in runs]
+        sat.sort(key=lambda r: (r.t_start_ns, r.sensor, r.axis))
+        fields_["saturation"] = tuple(sat)
+        return QualityReport(**fields_)
+
+    def _rate_changes_now(self) -> list[RateChange]:
+        """The rate changes with the partial last block's median taken as final (no state change)."""
+        out = list(self._rc)
+        nb = self._n_full + (1 if self._part_dt.size else 0)
+        if nb < 3:
+            return []
+        meds = dict(self._blk_med)
+        firsts = dict(self._blk_first_t)
+        if self._part_dt.size:
+            meds[self._n_full] = float(np.median(self._part_dt))
+            firsts[self._n_full] = int(self._part_t0[0])
+        cur, nxt = self._rc_cur, self._rc_next
+        k = nxt
+        while k < nb - 1:
+            if k not in meds or k + 1 not in meds:
+                break
+            a, b = meds[k], meds[k + 1]
+            if (abs(a / cur - 1.0) > RATE_CHANGE_TOLERANCE and abs(b / cur - 1.0) > RATE_CHANGE_TOLERANCE
+                    and abs(b / a - 1.0) <= RATE_CHANGE_TOLERANCE):
+                out.append(RateChange(firsts[k], NS_PER_S / cur, NS_PER_S / b))
+                cur = b
+                k += 2
+                continue
+            k += 1
+        return out

@@ -142,10 +142,15 @@ class RestThresholds:
         return cls(w, g**2, a**2, **kw)
 
     @classmethod
-    def estimate(cls, imu: ImuSamples, *, window_s: float = DEFAULT_WINDOW_S, **kw) -> RestThresholds:
-        """Reference noise estimated from the record itself (see the module docstring)."""
+    def estimate(cls, imu: ImuSamples, *, window_s: float = DEFAULT_WINDOW_S, rate_hz: float | None = None,
+                 **kw) -> RestThresholds:
+        """Reference noise estimated from the record itself (see the module docstring).
+
+        ``rate_hz``: the sample rate that sets the window length (default: the median rate of
+        ``imu``); the launch segmenter passes the rate of the whole recording when ``imu`` is only
+        the part around the launch."""
         _check_imu(imu)
-        rate = imu.sample_rate_hz()
+        rate = imu.sample_rate_hz() if rate_hz is None else float(rate_hz)
         if not np.isfinite(rate):
             raise DataError("cannot estimate a sample rate: time stamps do not increase")
         w = max(3, int(round(window_s * rate)))

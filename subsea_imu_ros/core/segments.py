@@ -25,6 +25,19 @@ All times come from the header stamps.  Rules (each threshold is a keyword argum
   in-run biases and the levelling treat the sensor biases as constant from the hang to the rest,
   which a MEMS part holds for tens of seconds, not over an hour of waiting on deck (measured: a
   60 min hang gave a 60 deg "inclination" and 3.6 GB of memory before this cap).
+* **locality**: every decision after the release candidate looks only at the samples from
+  ``hang_context_s`` (default 90 s) before it to ``rest_context_s`` (default 90 s) after the
+  impact: the hang level and spread that refine the release, the rest detector's noise reference
+  (:meth:`.rest.RestThresholds.estimate` over that stretch) and the rest search itself.  The
+  impact must come within ``max_fall_s`` (default 300 s: a fall lasts seconds to a minute or two)
+  of the release.  So the result depends on a bounded stretch of the recording, whatever its
+  length, and :class:`~.launch_window.LaunchWindow` can keep just that stretch while streaming a
+  bag of any length (the summary of the stream equals the summary of the whole record).  Why 90 s:
+  the hang and rest windows are at most ``max_window_s`` = 60 s, the length beyond which the
+  ``mems`` noise model's Allan deviation stops falling (accelerometer: minimum 0.054 mg near
+  tau = 30 s, 0.057 mg at 60 s, rising after; gyro: 0.0073 deg/s at 60 s, 0.0068 deg/s at 200 s),
+  plus 30 s for the penetration, the settling and the guards.  The sample rate (smoothing and rest
+  window lengths) is ``rate_hz`` if given, else the median rate of ``imu``.
 
 A missing phase raises :class:`SegmentationError` with the reason (no release, no hang before the
 release, no impact, no rest after the impact).
@@ -38,10 +51,14 @@ import numpy as np
 
 from .errors import ConfigError, DataError, SegmentationError
 from .frames import NS_PER_S, STANDARD_GRAVITY_MPS2
-from .rest import RestThresholds, detect_rest_windows
+from .rest import DEFAULT_WINDOW_S, RestThresholds, detect_rest_windows
 from .types import ImuSamples
 
-__all__ = ["LaunchSegments", "segment_launch"]
+__all__ = ["LaunchSegments", "segment_launch", "HANG_CONTEXT_S", "REST_CONTEXT_S", "MAX_FALL_S"]
+
+HANG_CONTEXT_S = 90.0  # s of the recording before the release the segmentation looks at
+REST_CONTEXT_S = 90.0  # s after the impact
+MAX_FALL_S = 300.0  # longest release-to-impact time accepted
 
 
 @dataclass(frozen=True)
@@ -98,6 +115,13 @@ class LaunchSegments:
         return out
 
 
+def _seg_error(message: str, missing: str, final: bool) -> SegmentationError:
+    err = SegmentationError(message)
+    err.missing = missing
+    err.final = final
+    return err
+
+
 def _moving_average(x: np.ndarray, k: int) -> np.ndarray:
     if k <= 1:
         return x.copy()
@@ -130,11 +154,22 @@ def segment_launch(
     max_window_s: float = 60.0,
     smooth_s: float = 0.05,
     rest_thresholds: RestThresholds | None = None,
+    hang_context_s: float = HANG_CONTEXT_S,
+    rest_context_s: float = REST_CONTEXT_S,
+    max_fall_s: float = MAX_FALL_S,
+    rate_hz: float | None = None,
 ) -> LaunchSegments:
-    """Find the launch phases in a recording (see the module docstring for the rules)."""
+    """Find the launch phases in a recording (see the module docstring for the rules).
+
+    A :class:`SegmentationError` raised here carries ``missing`` ("release", "hang", "impact" or
+    "rest") and ``final`` (True when more samples at the end of ``imu`` cannot change the answer)
+    for a streaming caller (:mod:`.launch_window`)."""
     n = len(imu)
     if not max_window_s >= max(min_rest_s, min_hang_s):
         raise ConfigError(f"max_window_s ({max_window_s}) must be at least min_rest_s and min_hang_s")
+    if not (hang_context_s >= min_hang_s and rest_context_s >= min_rest_s and max_fall_s > min_fall_s):
+        raise ConfigError("hang_context_s, rest_context_s and max_fall_s must be at least min_hang_s, min_rest_s "
+                          "and min_fall_s")
     if n < 10:
         raise DataError(f"too few samples to segment a launch: {n}")
     if not (np.all(np.isfinite(imu.omega_b)) and np.all(np.isfinite(imu.f_b))):
@@ -143,7 +178,9 @@ def segment_launch(
     if np.any(np.diff(t) <= 0):
         raise DataError("IMU time stamps do not strictly increase")
     g = float(gravity_mps2)
-    rate = imu.sample_rate_hz()
+    rate = imu.sample_rate_hz() if rate_hz is None else float(rate_hz)
+    if not (np.isfinite(rate) and rate > 0):
+        raise DataError(f"cannot segment: no usable sample rate ({rate})")
     a = -imu.f_b[:, 0] / g
     a_s = _moving_average(a, max(1, int(round(smooth_s * rate))))
     fnorm_g = np.linalg.norm(imu.f_b, axis=1) / g
@@ -151,17 +188,21 @@ def segment_launch(
 
     # -- release -------------------------------------------------------------------------------
     at_hang = np.abs(a_s - 1.0) < hang_tolerance
-    th = rest_thresholds if rest_thresholds is not None else RestThresholds.estimate(
-        imu, gravity_mps2=g, min_duration_s=min_rest_s)
-    if th.max_interval_ns is not None:  # a gap ends a hang stretch, as it ends a rest window
-        at_hang[np.flatnonzero(np.diff(t) > th.max_interval_ns) + 1] = False
+    if rest_thresholds is not None:
+        max_interval_ns = rest_thresholds.max_interval_ns
+    else:  # what RestThresholds.estimate sets (its window at this rate)
+        w_rest = max(3, int(round(DEFAULT_WINDOW_S * rate)))
+        if n < w_rest:
+            raise DataError(f"record too short for rest detection: {n} samples < window {w_rest}")
+        max_interval_ns = int(round(w_rest * NS_PER_S / rate))
+    if max_interval_ns is not None:  # a gap ends a hang stretch, as it ends a rest window
+        at_hang[np.flatnonzero(np.diff(t) > max_interval_ns) + 1] = False
     below = a_s < release_fraction
     cands = np.flatnonzero(below & ~np.concatenate([[False], below[:-1]]))  # starts of drops
     if cands.size == 0:
-        raise SegmentationError(
+        raise _seg_error(
             f"no release found: the axial specific force never drops below {release_fraction:g} g "
-            "(is body +x along the anchor, pointing down while it hangs?)"
-        )
+            "(is body +x along the anchor, pointing down while it hangs?)", "release", False)
     release_cand = None
     hang_run = None
     for c in cands:
@@ -173,16 +214,17 @@ def segment_launch(
                 break
     if release_cand is None:
         if not 0.5 < float(np.median(a)) < 1.5:  # x does not point down for most of the record
-            raise SegmentationError(
+            raise _seg_error(
                 "no hang found: the axial specific force is far from 1 g for most of the record (-f_x/g = "
                 f"{float(np.median(a)):.2f} median), so body +x does not point down -- not a launch recording, "
-                "or its axes are not the anchor's (+x along the anchor, toward the tip)"
-            )
-        raise SegmentationError(
+                "or its axes are not the anchor's (+x along the anchor, toward the tip)", "release", False)
+        raise _seg_error(
             "no hang before the release: the recording seems to start after the release "
-            f"(no {min_hang_s:g} s at ~1 g axial before the drop at t={t[cands[0]] / NS_PER_S:.3f} s)"
-        )
-    h0, h1 = hang_run
+            f"(no {min_hang_s:g} s at ~1 g axial before the drop at t={t[cands[0]] / NS_PER_S:.3f} s)",
+            "release", False)
+    # the launch's neighbourhood: from hang_context_s before the release candidate
+    lo = int(np.searchsorted(t, t[release_cand] - int(round(hang_context_s * NS_PER_S)), side="left"))
+    h0, h1 = max(hang_run[0], lo), hang_run[1]
     level = float(np.median(a[h0:h1]))
     tol = max(0.05, 5.0 * float(np.std(a[h0:h1])))
     still = np.flatnonzero(a[h0:release_cand] >= level - tol)
@@ -193,33 +235,47 @@ def segment_launch(
     if t[hang[1] - 1] - t[hang[0]] > max_window_s * NS_PER_S:  # the last max_window_s of the hang
         hang = (int(np.searchsorted(t, t[hang[1] - 1] - int(max_window_s * NS_PER_S), side="left")), hang[1])
     if t[hang[1] - 1] - t[hang[0]] < 0.5 * min_hang_ns:
-        raise SegmentationError("hang window before the release is too short for levelling")
+        raise _seg_error("hang window before the release is too short for levelling", "hang", True)
 
     # -- impact --------------------------------------------------------------------------------
     s0 = int(np.searchsorted(t, t[release] + int(min_fall_s * NS_PER_S), side="left"))
-    over = np.flatnonzero(fnorm_g[s0:] > impact_g)
+    s1 = int(np.searchsorted(t, t[release] + int(round(max_fall_s * NS_PER_S)), side="right"))
+    over = np.flatnonzero(fnorm_g[s0:s1] > impact_g)
     if over.size == 0:
-        raise SegmentationError(
+        if s1 < n:
+            raise _seg_error(
+                f"no impact found: |specific force| does not exceed {impact_g:g} g within max_fall_s = "
+                f"{max_fall_s:g} s of the release at t={t[release] / NS_PER_S:.3f} s (a fall lasts seconds to "
+                "minutes: is this a launch?)", "impact", True)
+        raise _seg_error(
             f"no impact found: |specific force| never exceeds {impact_g:g} g after the release at "
-            f"t={t[release] / NS_PER_S:.3f} s (recording ended during the fall?)"
-        )
+            f"t={t[release] / NS_PER_S:.3f} s (recording ended during the fall?)", "impact", False)
     spike = s0 + int(over[0])
     quiet = np.flatnonzero(fnorm_g[release:spike] <= onset_g)
     impact = release + int(quiet[-1]) + 1 if quiet.size else spike
-    end_run = np.flatnonzero(fnorm_g[spike:] <= impact_g)
-    impact_end = spike + int(end_run[0]) if end_run.size else n
+    rest_context_ns = int(round(rest_context_s * NS_PER_S))
+    e1 = int(np.searchsorted(t, t[spike] + rest_context_ns, side="right"))
+    end_run = np.flatnonzero(fnorm_g[spike:e1] <= impact_g)
+    impact_end = spike + int(end_run[0]) if end_run.size else e1
+    # ... to rest_context_s after the impact
+    hi = int(np.searchsorted(t, t[min(impact_end, n - 1)] + rest_context_ns, side="right"))
 
     # -- rest ----------------------------------------------------------------------------------
-    wins = detect_rest_windows(imu, thresholds=th)
+    th = rest_thresholds if rest_thresholds is not None else RestThresholds.estimate(
+        imu[lo:hi], gravity_mps2=g, min_duration_s=min_rest_s, rate_hz=rate)
+    # (the detector cannot be at rest during the fall -- |f| far from g -- so starting it at the
+    # release finds the same windows after the impact as running it over the whole record)
+    wins = [(a + release, b + release) for a, b in detect_rest_windows(imu[release:hi], thresholds=th)]
     rest = next(
         (w for w in wins if w[0] >= impact_end and (t[w[1] - 1] - t[w[0]]) >= min_rest_s * NS_PER_S),
         None,
     )
     if rest is None:
-        raise SegmentationError(
+        more = f" within rest_context_s = {rest_context_s:g} s" if hi < n else ""
+        raise _seg_error(
             f"no rest after the impact: no motionless window of >= {min_rest_s:g} s after "
-            f"t={t[min(impact_end, n - 1)] / NS_PER_S:.3f} s (recording ended before the anchor came to rest?)"
-        )
+            f"t={t[min(impact_end, n - 1)] / NS_PER_S:.3f} s{more} (recording ended before the anchor came to rest?)",
+            "rest", hi < n)
     r0, r1 = int(rest[0]), int(rest[1])
     r1 = min(r1, int(np.searchsorted(t, t[r0] + int(max_window_s * NS_PER_S), side="right")))
     return LaunchSegments(hang=hang, release=int(release), impact=int(impact),

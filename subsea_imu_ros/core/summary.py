@@ -47,6 +47,8 @@ from .types import ImuSamples, TemperatureSamples
 __all__ = [
     "SUMMARY_SCHEMA",
     "compute_launch_summary",
+    "summary_from_clean",
+    "validate_summary_args",
     "StrapdownResult",
     "algorithm_two",
     "SummaryContext",
@@ -240,6 +242,22 @@ def _check_input(imu: ImuSamples) -> None:
         raise DataError(f"IMU time {what} at t={imu.t_ns[k + 1] / NS_PER_S:.6f} s (sample {k + 1})")
 
 
+def validate_summary_args(initial_azimuth_deg, gravity_mps2, nav_frame) -> tuple[float, float]:
+    """``(initial_azimuth_deg, gravity_mps2)`` as floats, or ConfigError with the reason."""
+    if nav_frame not in ("enu", "ned"):
+        raise ConfigError(f"nav_frame must be 'enu' or 'ned', got {nav_frame!r}")
+    try:
+        initial_azimuth_deg = float(initial_azimuth_deg)
+        gravity_mps2 = float(gravity_mps2)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"initial_azimuth_deg and gravity_mps2 must be numbers: {err}") from err
+    if not math.isfinite(initial_azimuth_deg):
+        raise ConfigError("initial_azimuth_deg must be finite")
+    if not (math.isfinite(gravity_mps2) and 9.0 < gravity_mps2 < 10.5):
+        raise ConfigError(f"gravity_mps2 must be a plausible gravity (9..10.5 m/s^2), got {gravity_mps2}")
+    return initial_azimuth_deg, gravity_mps2
+
+
 def compute_launch_summary(
     imu: ImuSamples,
     *,
@@ -255,32 +273,47 @@ def compute_launch_summary(
     ``ImuCalibration`` (``core.calibration``) or None; ``temperature``: samples for its temperature
     model; ``nav_frame``: "enu" (default) or "ned" for ``final_position_m``.
     Raises DataError / SegmentationError / ConfigError with a one-line reason.
+    For a recording streamed in blocks (bounded memory) see :class:`~.launch_window.LaunchWindow`,
+    whose ``summary()`` equals this function on everything fed to it.
     """
-    if nav_frame not in ("enu", "ned"):
-        raise ConfigError(f"nav_frame must be 'enu' or 'ned', got {nav_frame!r}")
-    try:
-        initial_azimuth_deg = float(initial_azimuth_deg)
-        gravity_mps2 = float(gravity_mps2)
-    except (TypeError, ValueError) as err:
-        raise ConfigError(f"initial_azimuth_deg and gravity_mps2 must be numbers: {err}") from err
-    if not math.isfinite(initial_azimuth_deg):
-        raise ConfigError("initial_azimuth_deg must be finite")
-    if not (math.isfinite(gravity_mps2) and 9.0 < gravity_mps2 < 10.5):
-        raise ConfigError(f"gravity_mps2 must be a plausible gravity (9..10.5 m/s^2), got {gravity_mps2}")
+    initial_azimuth_deg, gravity_mps2 = validate_summary_args(initial_azimuth_deg, gravity_mps2, nav_frame)
     raw = imu
     imu, quality = _clean_input(raw)
     if calibration is not None:
         imu = calibration.apply(imu, temperature_c=temperature)
         _check_input(imu)
-    seg = segment_launch(imu, gravity_mps2=gravity_mps2)
-    biases = estimate_inrun_biases(imu, rest_window=seg.rest, hang_window=seg.hang, gravity_mps2=gravity_mps2)
+    return summary_from_clean(imu, quality, samples=len(raw), calibrated=calibration is not None, raw=raw,
+                              initial_azimuth_deg=initial_azimuth_deg, gravity_mps2=gravity_mps2, nav_frame=nav_frame)
+
+
+def summary_from_clean(
+    imu: ImuSamples,
+    quality: QualityReport,
+    *,
+    samples: int,
+    calibrated: bool,
+    initial_azimuth_deg: float,
+    gravity_mps2: float,
+    nav_frame: str,
+    raw: ImuSamples | None = None,
+    rate_hz: float | None = None,
+    segment_kw: dict | None = None,
+) -> dict:
+    """Steps 2-6 of the module docstring on usable (and calibrated) samples: the whole record's, or
+    the bounded window of :class:`~.launch_window.LaunchWindow` with the whole record's ``quality``,
+    ``samples`` count and median ``rate_hz`` (arguments already validated)."""
+    seg = segment_launch(imu, gravity_mps2=gravity_mps2, rate_hz=rate_hz, **(segment_kw or {}))
+    biases = estimate_inrun_biases(imu, rest_window=seg.rest, hang_window=seg.hang, gravity_mps2=gravity_mps2,
+                                   interval_s=quality.nominal_interval_s)  # the whole record's median
     unc = algorithm_one(imu, seg, initial_azimuth_deg=initial_azimuth_deg, gravity_mps2=gravity_mps2)
     cor = algorithm_one(imu, seg, initial_azimuth_deg=initial_azimuth_deg, biases=biases,
                         gravity_mps2=gravity_mps2)
-    sd = algorithm_two(imu, seg, biases, initial_azimuth_deg=initial_azimuth_deg,
+    # Algorithm II integrated to the end of the rest window, where its results are read (not over
+    # what follows: the scan's rounding would then depend on the recording's length)
+    sd = algorithm_two(imu[:seg.rest[1]], seg, biases, initial_azimuth_deg=initial_azimuth_deg,
                        gravity_mps2=gravity_mps2, nav_frame=nav_frame)
-    ctx = SummaryContext(raw=raw, imu=imu, segments=seg, biases=biases, corrected=cor, uncorrected=unc,
-                         strapdown=sd, quality=quality)
+    ctx = SummaryContext(raw=imu if raw is None else raw, imu=imu, segments=seg, biases=biases, corrected=cor,
+                         uncorrected=unc, strapdown=sd, quality=quality)
     warnings: list[str] = []
     for check in WARNING_CHECKS:
         for w in check(ctx):
@@ -298,12 +331,12 @@ def compute_launch_summary(
         "release_time": seg.release_time,
         "impact_time": seg.impact_time,
         "rest_start_time": seg.rest_start_time,
-        "samples": len(raw),
+        "samples": int(samples),
         "warnings": warnings,
         "initial_azimuth_deg": initial_azimuth_deg,
         "nav_frame": nav_frame,
         "gravity_mps2": gravity_mps2,
-        "calibrated": calibration is not None,
+        "calibrated": bool(calibrated),
         "in_run_biases": biases.to_dict(),
         "phases": seg.to_dict(),
         "quality": quality.to_dict(),

@@ -1,18 +1,24 @@
 """``summary``: the launch summary service for mission software.
 
-Buffers ``imu/data_calibrated`` and serves ``launch_summary`` (std_srvs/Trigger):
+Feeds ``imu/data_calibrated`` into a bounded launch window (:class:`~subsea_imu_ros.core.launch_window.LaunchWindow`:
+the last minute and a half of the hang, the fall, a minute and a half after the impact, and counts
+and quality statistics of everything else -- memory does not grow with the length of the stream)
+and serves ``launch_summary`` (std_srvs/Trigger):
 
 * ``success=false`` with a plain reason (no data yet, or what the core's segmentation has not found
   yet -- release, impact, enough motionless time after it) until a whole launch has been seen;
 * then ``success=true`` and ``message`` = one JSON object, the CONVENTIONS.md launch summary,
-  computed by the core's :func:`~subsea_imu_ros.core.summary.compute_launch_summary` on every sample
-  received so far -- the same function ``subsea-imu summary BAG --json`` runs on the bag.
+  equal to the core's :func:`~subsea_imu_ros.core.summary.compute_launch_summary` on every sample
+  received so far -- ``subsea-imu summary BAG --json`` streams the bag through the same window.
 
 With ``publish_result`` the JSON is also published on ``launch_summary/result`` (std_msgs/String,
 transient-local, so a late joiner gets it) as soon as the launch is complete, and again whenever
 more data changes it.  The input is already calibrated upstream: set ``calibrated_upstream`` (the
 pipeline does when ``calibration_file`` is set) so the JSON's ``calibrated`` field says so.
-Samples with NaN/Inf or stamps that do not increase are dropped and counted (the core refuses them).
+Samples with NaN/Inf or stamps that do not increase are dropped by the window's sample-quality
+accumulator and counted in the JSON's ``quality`` and ``warnings``, as the CLI counts them; a log
+line says so.  ``buffer_max_samples`` caps the window (never reached with the defaults: ~215 s of
+samples); beyond it the summary is refused rather than computed on an incomplete launch.
 """
 
 from __future__ import annotations
@@ -29,7 +35,6 @@ from .. import params as P
 from ..conversions import Imu, String, stamp_to_ns, string_msg
 from ..core.errors import SegmentationError, SubseaImuError
 from ..qos import imu_subscription_qos, latched_qos, service_qos
-from ._buffer import SampleBuffer
 from ._main import ExitRequest, run
 
 __all__ = ["SummaryNode", "main", "RESULT_TOPIC"]
@@ -43,7 +48,9 @@ class SummaryNode(Node):
     def __init__(self, exit_request: ExitRequest | None = None, *, defaults=None, **node_kw):
         super().__init__("summary", **node_kw)
         self.cfg = P.SummaryConfig.from_values(P.declare(self, P.SUMMARY, defaults))
-        self.buffer = SampleBuffer(self.cfg.buffer_max_samples)
+        from ..core.launch_window import LaunchWindow
+
+        self.window = LaunchWindow(gravity_mps2=self.cfg.gravity_mps2, max_samples=self.cfg.buffer_max_samples)
         self.received = 0
         self.dropped = 0
         self._last_t_ns: int | None = None
@@ -70,35 +77,32 @@ class SummaryNode(Node):
         f = (la.x, la.y, la.z)
         t = stamp_to_ns(msg.header.stamp)
         ok = all(map(math.isfinite, w + f)) and (self._last_t_ns is None or t > self._last_t_ns)
-        if not ok:
+        if not ok:  # the window drops and counts it too (the JSON's quality); this is for the log
             self.dropped += 1
             now = time.monotonic()
             if now - self._warned_at > 5.0:
                 self._warned_at = now
                 self.get_logger().warning(f"dropped {self.dropped} Imu message(s) (NaN/Inf or time not increasing)")
-            return
-        if len(self.buffer) == 0:
-            self.buffer.frame_id = msg.header.frame_id
-        self._last_t_ns = t
-        self.buffer.append(t, w, f)
+        else:
+            self._last_t_ns = t
+        if self.received == 1:
+            self.window.frame_id = msg.header.frame_id
+        self.window.append(t, w, f)
 
     def compute(self) -> tuple[bool, str]:
         """(success, message) for the samples received so far (cached until new samples arrive)."""
-        n = len(self.buffer)
+        n = self.window.samples
         if n == self._cache_n:
             return self._cache
         if n == 0:
             res = (False, "no IMU samples received yet on imu/data_calibrated")
-        elif self.buffer.discarded:
-            res = (False, f"the buffer overflowed ({self.buffer.discarded} oldest samples discarded; raise "
+        elif self.window.overflowed:
+            res = (False, f"the launch window overflowed ({self.window.overflowed} oldest samples discarded; raise "
                           "buffer_max_samples): the launch is no longer complete")
         else:
             try:
-                from ..core.summary import compute_launch_summary
-
-                summary = compute_launch_summary(
-                    self.buffer.samples(), initial_azimuth_deg=self.cfg.initial_azimuth_deg,
-                    gravity_mps2=self.cfg.gravity_mps2, nav_frame=self.cfg.nav_frame)
+                summary = self.window.summary(initial_azimuth_deg=self.cfg.initial_azimuth_deg,
+                                              nav_frame=self.cfg.nav_frame)
                 if "calibrated" in summary:
                     summary["calibrated"] = bool(self.cfg.calibrated_upstream)
                 res = (True, json.dumps(summary, allow_nan=False))
@@ -117,7 +121,7 @@ class SummaryNode(Node):
 
     def _check_result(self) -> None:
         now = time.monotonic()
-        n = len(self.buffer)
+        n = self.window.samples
         if now < self._next_check or n == self._checked_n:
             return
         self._checked_n = n
