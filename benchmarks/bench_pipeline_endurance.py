@@ -4,10 +4,12 @@ Generates a drop whose hang fills ``--minutes`` (default 60 min at 200 Hz = 720,
 core.simulate ``mems``), then runs the four nodes as separate processes -- calibration, integrator
 and summary (``imu_qos: reliable``, so the replay's flow control reaches every subscriber) and the
 replay at ``rate: 0`` -- in an isolated ROS domain on localhost.  Reported: wall time, messages per
-second, every node's peak RSS (``VmHWM`` from /proc just before it is stopped), whether the summary
+second, every node's peak RSS (``VmHWM`` from /proc just before it is stopped, or its last poll
+every 0.5 s if it exited), whether the summary
 service saw every message (``samples`` in its JSON) and the integrator integrated every message
 after its alignment (its "corrected with in-run biases (N samples)" line), and the summary's
-headline against the simulation truth.
+headline against the simulation truth.  On any failure (a node's exit status, fewer samples than
+messages, no corrected solution) it prints every node's log tail and exits 1.
 
     .venv/bin/python benchmarks/bench_pipeline_endurance.py [--minutes 60] [--rate 200] [--out FILE]
 """
@@ -47,6 +49,16 @@ class Proc:
         self.p = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         self.t = threading.Thread(target=lambda: [self.lines.append(ln) for ln in self.p.stdout], daemon=True)
         self.t.start()
+        self._hwm_mb: float | None = None  # VmHWM polled while it runs: known even if it exits early
+        self._poll = threading.Thread(target=self._poll_hwm, daemon=True)
+        self._poll.start()
+
+    def _poll_hwm(self) -> None:
+        while self.p.poll() is None:
+            v = self._read_hwm()
+            if v is not None:
+                self._hwm_mb = v
+            time.sleep(0.5)
 
     @property
     def out(self) -> str:
@@ -59,6 +71,10 @@ class Proc:
         return needle in self.out
 
     def peak_rss_mb(self) -> float | None:
+        v = self._read_hwm()
+        return v if v is not None else self._hwm_mb
+
+    def _read_hwm(self) -> float | None:
         try:
             for line in Path(f"/proc/{self.p.pid}/status").read_text().splitlines():
                 if line.startswith("VmHWM:"):
@@ -95,6 +111,8 @@ def main() -> int:
     ap.add_argument("--minutes", type=float, default=60.0)
     ap.add_argument("--rate", type=float, default=200.0)
     ap.add_argument("--out", default=None)
+    ap.add_argument("--logs", action="store_true", help="print every node's log tail even on success")
+    ap.add_argument("--log-lines", type=int, default=30, help="log lines per node printed on failure")
     args = ap.parse_args()
     env = dict(os.environ, PYTHONPATH=str(REPO), ROS_DOMAIN_ID=str(random.randint(150, 230)),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
@@ -119,7 +137,8 @@ def main() -> int:
         replay_rss = replay.peak_rss_mb()
         replay_code = replay.stop()
         # the integrator re-integrates the whole record once complete; the summary computes on request
-        procs["integrator"].wait_for("corrected", 600)
+        if ok_replay and replay_code == 0:
+            procs["integrator"].wait_for("corrected", 600)
         t2 = time.perf_counter()
         resp = call_summary(env, 900)
         summary_s = time.perf_counter() - t2
@@ -157,9 +176,17 @@ def main() -> int:
         lines.append(f"summary failed: {resp['message']}")
     text = "\n".join(lines) + "\n"
     print(text)
+    failed = (replay_code != 0 or not ok_replay or s.get("samples") != n or any(codes.values())
+              or not m or int(m[-1]) <= 0)
+    if failed or args.logs:
+        # every node's log tail, so a failure says why (the replay's exit reason is its last lines)
+        for name, p in (("replay", replay), *procs.items()):
+            tail = p.lines[-args.log_lines:]
+            print(f"--- {name} log (last {len(tail)} of {len(p.lines)} lines, exit {p.p.returncode}) ---")
+            print("".join(tail), end="" if tail and tail[-1].endswith("\n") else "\n")
     if args.out:
         Path(args.out).write_text(text)
-    return 0
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":

@@ -9,10 +9,16 @@ recorded CDR bytes unchanged (header stamps untouched) with a raw publisher:
 
 Pacing follows the recorded (log) times scaled by ``rate``; a dedicated thread sleeps until each
 message is due, so the executor stays free for the services.  ``rate: 0`` publishes as fast as the
-subscribers take it: every ``FLOW_BLOCK`` messages it waits until every reliable subscriber has
-acknowledged them (with a reliable keep-all subscriber -- ``imu_qos: reliable`` on the nodes --
-nothing is lost).  At the end of the bag it waits for acknowledgements, logs a summary with the
-pacing error, and exits 0 (``exit_at_end``) or starts again (``loop``).
+subscribers take it: the reliable keep-all writer and a reliable keep-all subscriber
+(``imu_qos: reliable`` on the nodes) hold a bounded number of unacknowledged messages (measured with
+Fast DDS: 10,000 -- 5000 in the writer's history, 5000 in the reader's -- whatever ``qos_depth``);
+then ``publish()`` blocks, and after the middleware's blocking time (Fast DDS: 100 ms, not settable
+through rclpy) raises "cannot publish data" without having written the message.  That is
+back-pressure, not an error: the replay waits and publishes the same message again, and only when
+the subscribers have taken nothing for ``ack_timeout`` seconds does it stop, with that reason in
+the log and exit status 1.  Nothing is lost and memory stays bounded however long the bag.  At the
+end of the bag it waits for acknowledgements, logs a summary with the pacing error, and exits 0
+(``exit_at_end``) or starts again (``loop``).
 
 Services (private, e.g. ``/replay/pause``): ``~/pause``, ``~/resume`` (std_srvs/Trigger),
 ``~/set_paused`` (std_srvs/SetBool).  ``rate`` and ``loop`` may be changed at run time with
@@ -29,24 +35,26 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from rclpy.duration import Duration
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from std_srvs.srv import SetBool, Trigger
 
 from .. import params as P
 from ..bagio import ImuBagReader
 from ..conversions import Clock, Imu, Temperature, clock_msg
-from ..core.errors import ConfigError, SubseaImuError
+from ..core.errors import ConfigError, DataError, SubseaImuError
 from ..core.frames import NS_PER_S
 from ..qos import clock_qos, imu_publisher_qos
 from ._main import ExitRequest, run
 
 __all__ = ["ReplayNode", "PacingStats", "main"]
 
-# rate 0: messages between waits for every reliable subscriber's acknowledgement.  Losslessness
-# comes from reliable keep-all on both sides; the waits only bound the data in flight (an ack
-# round trip across processes costs up to a DDS heartbeat period: 64 -> ~55 msg/s, 16384 ->
-# ~2300 msg/s measured).
-FLOW_BLOCK = 16384
+# rate 0 flow control is the reliable writer's own back-pressure (see the module docstring): the
+# former wait for every acknowledgement every 16384 messages came after the histories were full
+# (10,000 messages), so it never prevented the blocking publish and each wait cost up to
+# ack_timeout (it timed out, ignored, at 10 s).
+IN_FLIGHT_MAX = 10_000  # unacknowledged messages a reliable keep-all writer + reader hold (measured)
+RETRY_PAUSE_S = 0.01  # between publish attempts on a full history (GIL free: in-process subscribers run)
 PREFETCH = 4096  # messages read ahead of the publisher by the reader thread
 SWITCH_INTERVAL_S = 0.0005  # GIL switch interval: a due message waits at most this for the GIL
 _END = object()
@@ -107,6 +115,7 @@ class ReplayNode(Node):
         self.published = 0  # Imu messages published (all loops)
         self.published_total = 0  # every message published on the IMU/temperature topics
         self.loops_done = 0
+        self.backpressure_waits = 0  # publishes that found a full history and were retried
         self.finished = threading.Event()
         self.pacing = PacingStats()
         self.get_logger().info(
@@ -223,10 +232,11 @@ class ReplayNode(Node):
         while True:
             t_wall0 = time.monotonic()
             n_before = self.published
+            n_total_before = self.published_total
             self._play_once()
             if self._stop:
                 return None
-            self._drain()
+            self._drain((self.published_total - n_total_before) / max(time.monotonic() - t_wall0, 1e-9))
             self.loops_done += 1
             st = self.pacing.summary()
             dur = time.monotonic() - t_wall0
@@ -235,17 +245,51 @@ class ReplayNode(Node):
             self.get_logger().info(
                 f"end of bag: {self.published - n_before} Imu messages in {dur:.2f} s "
                 f"({(self.published - n_before) / max(dur, 1e-9):.0f}/s){pacing}"
+                + (f"; {self.backpressure_waits} publish(es) waited for the subscribers (history full)"
+                   if self.backpressure_waits else "")
             )
             if not self._loop:
                 return 0
             self.get_logger().info("loop: starting again")
 
-    def _drain(self) -> None:
-        timeout = Duration(seconds=self.cfg.ack_timeout)
+    def _publish(self, pub, data) -> bool:
+        """``pub.publish(data)``; on a full reliable history wait and publish it again (see the module
+        docstring).  False if stopped meanwhile; DataError once the subscribers have taken nothing
+        for ``ack_timeout`` s."""
+        try:
+            pub.publish(data)
+            return True
+        except _rclpy.RCLError as err:
+            first = err
+        self.backpressure_waits += 1
+        t0 = time.monotonic()
+        while True:
+            waited = time.monotonic() - t0
+            if waited >= self.cfg.ack_timeout:
+                raise DataError(
+                    f"{pub.topic_name}: the subscribers took no message for {waited:.1f} s (ack_timeout "
+                    f"{self.cfg.ack_timeout:g} s; publish: {first}): stopping after {self.published} Imu "
+                    f"messages of {self._reader.message_count}"
+                )
+            self._wait(lambda: False, RETRY_PAUSE_S)
+            if self._stop:
+                return False
+            try:
+                pub.publish(data)
+                return True
+            except _rclpy.RCLError:
+                continue
+
+    def _drain(self, send_rate: float) -> None:
+        """Wait for every acknowledgement: ``ack_timeout`` plus the time the subscribers need for
+        what can be in flight, estimated at the rate the messages were sent (at rate 0 the rate the
+        subscribers took them)."""
+        budget = self.cfg.ack_timeout + min(self.published_total, IN_FLIGHT_MAX) / max(send_rate, 1.0)
         for pub in self._pubs.values():
-            if not pub.wait_for_all_acked(timeout):
+            if not pub.wait_for_all_acked(Duration(seconds=budget)):
                 self.get_logger().warning(
-                    f"{pub.topic_name}: not every subscriber acknowledged within {self.cfg.ack_timeout:g} s"
+                    f"{pub.topic_name}: not every subscriber acknowledged within {budget:.1f} s: the last "
+                    f"messages may not have reached them"
                 )
 
     def _read_ahead(self, out: queue.Queue, skip_before: int) -> None:
@@ -291,7 +335,6 @@ class ReplayNode(Node):
         imu_topic = r.topic
         clock_pub = self.clock_pub
         last_progress = time.monotonic()
-        since_flow = 0
         for msg in self._messages(skip_before):
             t = msg.log_time_ns
             with self._cv:
@@ -316,17 +359,13 @@ class ReplayNode(Node):
                 due = self._anchor_wall_ns + int((t - self._anchor_bag_ns) / rate) if rate > 0 else 0
             if clock_pub is not None:
                 clock_pub.publish(clock_msg(t))
-            self._pubs[msg.topic].publish(msg.cdr)
+            if not self._publish(self._pubs[msg.topic], msg.cdr):
+                return
             if rate > 0 and msg.topic == imu_topic:
                 self.pacing.add(time.monotonic_ns() - due)
             self.published_total += 1
             if msg.topic == imu_topic:
                 self.published += 1
-            if rate <= 0:
-                since_flow += 1
-                if since_flow >= FLOW_BLOCK:
-                    since_flow = 0
-                    self._pubs[imu_topic].wait_for_all_acked(Duration(seconds=self.cfg.ack_timeout))
             if self._progress_period > 0:
                 now = time.monotonic()
                 if now - last_progress >= self._progress_period:
