@@ -6,7 +6,11 @@ nodes share -- ``initial_azimuth_deg``, ``nav_frame``, ``gravity_mps2``, ``imu_q
 all of them).  Defaults differ from the single nodes where one process makes it right:
 ``imu_qos: reliable`` (lossless from the replay at any rate), replay ``exit_at_end: false`` (the
 summary keeps serving after the bag ends) and ``wait_for_subscribers: 1``; playback starts once the
-calibration node's output is connected to the integrator and the summary.
+calibration node's output is connected to the integrator and the summary.  At ``rate: 0`` the
+replay keeps at most ``FLOW_WINDOW`` messages between itself and the calibration node, and between
+the calibration node and the slower of the integrator and the summary: a reliable reader history
+that fills up within one process is never redelivered to (Fast DDS, measured), which stopped the
+stream of any bag longer than ~10,000 messages.
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ from ._main import ExitRequest, run
 __all__ = ["main", "build"]
 
 RELIABLE = {"imu_qos": "reliable"}
+FLOW_WINDOW = 2000  # messages in flight per stage at rate 0; a reliable reader history holds 5000
 
 
 def build(exit_request: ExitRequest, **node_kw):
@@ -31,12 +36,22 @@ def build(exit_request: ExitRequest, **node_kw):
     try:
         cal = CalibrationNode(exit_request, defaults=RELIABLE, **node_kw)
         nodes.append(cal)
-        nodes.append(IntegratorNode(exit_request, defaults=RELIABLE, **node_kw))
-        nodes.append(SummaryNode(exit_request, defaults={
-            **RELIABLE, "calibrated_upstream": bool(cal.cfg.calibration_file)}, **node_kw))
+        integ = IntegratorNode(exit_request, defaults=RELIABLE, **node_kw)
+        nodes.append(integ)
+        summ = SummaryNode(exit_request, defaults={
+            **RELIABLE, "calibrated_upstream": bool(cal.cfg.calibration_file)}, **node_kw)
+        nodes.append(summ)
+
+        def flowing() -> bool:
+            if len(nodes) < 4:  # the replay's thread may ask before the constructor has returned
+                return False
+            rp = nodes[3]
+            return (rp.published - cal.received < FLOW_WINDOW
+                    and cal.published - min(integ.received, summ.received) < FLOW_WINDOW)
+
         nodes.append(ReplayNode(
             exit_request, defaults={"exit_at_end": False, "wait_for_subscribers": 1},
-            start_condition=lambda: cal.pub.get_subscription_count() >= 2, **node_kw))
+            start_condition=lambda: cal.pub.get_subscription_count() >= 2, flow_condition=flowing, **node_kw))
     except BaseException:
         for n in nodes:
             n.destroy_node()

@@ -54,7 +54,10 @@ __all__ = ["ReplayNode", "PacingStats", "main"]
 # (10,000 messages), so it never prevented the blocking publish and each wait cost up to
 # ack_timeout (it timed out, ignored, at 10 s).
 IN_FLIGHT_MAX = 10_000  # unacknowledged messages a reliable keep-all writer + reader hold (measured)
-RETRY_PAUSE_S = 0.01  # between publish attempts on a full history (GIL free: in-process subscribers run)
+# Pause between publish attempts on a full history, doubling up to the cap: a blocked publish()
+# holds the GIL for the whole blocking time, so subscribers in the same process (the one-process
+# pipeline) only take messages during these pauses.
+RETRY_PAUSE_S = (0.01, 0.5)
 PREFETCH = 4096  # messages read ahead of the publisher by the reader thread
 SWITCH_INTERVAL_S = 0.0005  # GIL switch interval: a due message waits at most this for the GIL
 _END = object()
@@ -81,12 +84,16 @@ class ReplayNode(Node):
     """Bag replay node (see module docstring).  ``defaults`` replaces parameter defaults."""
 
     def __init__(self, exit_request: ExitRequest | None = None, *, defaults=None, start_condition=None,
-                 **node_kw):
+                 flow_condition=None, **node_kw):
         """``start_condition``: optional callable; playback also waits until it returns True (the
-        pipeline uses it to wait until the downstream nodes are connected)."""
+        pipeline uses it to wait until the downstream nodes are connected).  ``flow_condition``:
+        optional callable; at rate 0 each message waits until it returns True (the one-process
+        pipeline uses it to keep its subscribers' histories from filling: within one process Fast
+        DDS never redelivers a message a full reader history refused, measured)."""
         super().__init__("replay", **node_kw)
         self._exit = exit_request or ExitRequest()
         self._start_condition = start_condition
+        self._flow_condition = flow_condition
         self.cfg = P.ReplayConfig.from_values(P.declare(self, P.REPLAY, defaults))
         self._reader = ImuBagReader(self.cfg.bag, self.cfg.topic or None)
         r = self._reader
@@ -262,7 +269,13 @@ class ReplayNode(Node):
         except _rclpy.RCLError as err:
             first = err
         self.backpressure_waits += 1
+        if self.backpressure_waits == 1:
+            self.get_logger().info(
+                f"{pub.topic_name}: history full after {self.published_total} messages, waiting for the "
+                "subscribers to take them (logged once; the count is in the end-of-bag line)"
+            )
         t0 = time.monotonic()
+        pause = RETRY_PAUSE_S[0]
         while True:
             waited = time.monotonic() - t0
             if waited >= self.cfg.ack_timeout:
@@ -271,7 +284,8 @@ class ReplayNode(Node):
                     f"{self.cfg.ack_timeout:g} s; publish: {first}): stopping after {self.published} Imu "
                     f"messages of {self._reader.message_count}"
                 )
-            self._wait(lambda: False, RETRY_PAUSE_S)
+            self._wait(lambda: False, min(pause, max(self.cfg.ack_timeout - waited, 0.001)))
+            pause = min(2 * pause, RETRY_PAUSE_S[1])
             if self._stop:
                 return False
             try:
@@ -357,6 +371,13 @@ class ReplayNode(Node):
                     return
                 rate = self._rate
                 due = self._anchor_wall_ns + int((t - self._anchor_bag_ns) / rate) if rate > 0 else 0
+            if rate <= 0 and self._flow_condition is not None and not self._flow_condition():
+                if not self._wait(self._flow_condition, self.cfg.ack_timeout):
+                    if self._stop:
+                        return
+                    raise DataError(f"the downstream nodes took no message for {self.cfg.ack_timeout:g} s "
+                                    f"(ack_timeout): stopping after {self.published} Imu messages of "
+                                    f"{r.message_count}")
             if clock_pub is not None:
                 clock_pub.publish(clock_msg(t))
             if not self._publish(self._pubs[msg.topic], msg.cdr):
