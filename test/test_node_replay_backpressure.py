@@ -64,6 +64,7 @@ def _sink(ctx, name="sink"):
     return node, got
 
 
+@pytest.mark.slow  # ~25 s: after the stall Fast DDS redelivers the refused messages slowly
 def test_rate0_replay_waits_out_a_stalled_subscriber_and_loses_nothing(colcon_install, ros_env, long_bag, ctx):
     """The replay executable against a subscriber in this process that takes nothing until the
     histories are full and a publish has found them full, then takes everything."""
