@@ -10,7 +10,7 @@ import json
 
 import numpy as np
 from conftest import validate_launch_summary
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from subsea_imu_ros.core.errors import SubseaImuError
@@ -23,6 +23,8 @@ FAULTS = ("nan", "inf", "duplicate", "backwards", "gap", "saturate", "rate_chang
 
 def _inject(imu: ImuSamples, fault: str, rng) -> ImuSamples:
     n = len(imu)
+    if n < 3:  # nothing left to put a fault between (repeated truncation)
+        return imu
     k = int(rng.integers(1, n - 1))
     t, w, f = imu.t_ns.copy(), imu.omega_b.copy(), imu.f_b.copy()
     if fault == "nan":
@@ -76,3 +78,61 @@ def test_fuzz_launch_summary_is_schema_valid_json_or_a_subsea_imu_error(seed, in
         return
     parsed = validate_launch_summary(json.dumps(doc, allow_nan=False))
     assert isinstance(parsed["warnings"], list)
+
+
+# -- the full-count property: faults on a few pre-simulated drops ----------------------------------
+# Simulating a drop costs more than summarising it, so this property draws its drop from eight
+# simulated once per session (two sensors x four geometries) and fuzzes everything after the sensor:
+# fault kinds, positions and values, the summary's parameters.  It runs the profile's full count
+# (ci: 25, nightly: 10,000).
+_GEOMETRIES = ((0.0, 0.0, 0.0, 20.0, 0.0), (4.4, 37.2, 90.0, 25.0, 90.0), (1.2, 300.0, 200.0, 12.0, 250.0),
+               (25.0, 135.0, 10.0, 9.0, 30.0))
+_DROPS: dict = {}
+
+
+def _drop(sensor: str, k: int) -> ImuSamples:
+    if (sensor, k) not in _DROPS:
+        from subsea_imu_ros.core.sensor_model import preset
+        from subsea_imu_ros.core.simulate import DropParams, simulate_session
+
+        incl, az, init_az, vt, spin = _GEOMETRIES[k]
+        drop = DropParams(rate_hz=100.0, hang_s=3.0, fall_time_s=6.0, rest_s=5.0, terminal_velocity_mps=vt,
+                          spin_rate_dps=spin, initial_azimuth_deg=init_az, final_inclination_deg=incl,
+                          final_azimuth_deg=az)
+        _DROPS[sensor, k] = simulate_session("drop", preset(sensor), seed=k, drop=drop).imu
+    return _DROPS[sensor, k]
+
+
+_value = st.one_of(st.just(np.nan), st.just(np.inf), st.just(-np.inf), st.floats(-1e6, 1e6), st.just(0.0))
+
+
+@settings(deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(sensor=st.sampled_from(["ideal", "mems"]), k=st.integers(0, len(_GEOMETRIES) - 1),
+       faults=st.lists(st.sampled_from(FAULTS), max_size=4), fault_seed=st.integers(0, 2**32 - 1),
+       pokes=st.lists(st.tuples(st.floats(0.0, 1.0, exclude_max=True), st.integers(0, 5), _value), max_size=6),
+       init_az=st.floats(-720.0, 720.0), nav_frame=st.sampled_from(["enu", "ned"]),
+       gravity=st.floats(9.75, 9.85))
+def test_fuzz_summary_of_faulted_drops_is_schema_valid_json_or_a_subsea_imu_error(sensor, k, faults, fault_seed,
+                                                                                    pokes, init_az, nav_frame,
+                                                                                    gravity):
+    from subsea_imu_ros.core.summary import compute_launch_summary
+
+    imu = _drop(sensor, k)
+    rng = np.random.default_rng(fault_seed)
+    for fault in faults:
+        imu = _inject(imu, fault, rng)
+    if pokes and len(imu):
+        w, f = imu.omega_b.copy(), imu.f_b.copy()
+        for where, axis, value in pokes:  # single values anywhere: NaN, Inf, spikes, zeros
+            (w if axis < 3 else f)[int(where * len(imu)), axis % 3] = value
+        imu = imu.with_values(omega_b=w, f_b=f)
+    try:
+        doc = compute_launch_summary(imu, initial_azimuth_deg=init_az, nav_frame=nav_frame, gravity_mps2=gravity)
+    except SubseaImuError as err:
+        assert "\n" not in str(err) and str(err)
+        event(f"refused: {type(err).__name__}")
+        return
+    event("summary")
+    parsed = validate_launch_summary(json.dumps(doc, allow_nan=False))
+    assert parsed["samples"] == len(imu)
+    assert parsed["nav_frame"] == nav_frame
