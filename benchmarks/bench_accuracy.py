@@ -53,9 +53,10 @@ def errors(s: dict, tr: dict) -> dict:
         }
     sd = s["strapdown"]
     pos = float(np.linalg.norm(np.subtract(sd["final_position_m"], tr["final_position_m"])))
+    pos_raw = float(np.linalg.norm(np.subtract(sd["smoother"]["unsmoothed"]["final_position_m"], tr["final_position_m"])))
     return {
-        "raw": one(s["uncorrected"]), "cor": one(s), "two": one(sd),
-        "pos_pct": 100.0 * pos / tr["path_length_m"], "pos_m": pos,
+        "raw": one(s["uncorrected"]), "cor": one(s), "two": one(sd), "two_raw": one({**sd["smoother"]["unsmoothed"]}),
+        "pos_pct": 100.0 * pos / tr["path_length_m"], "pos_m": pos, "pos_raw_pct": 100.0 * pos_raw / tr["path_length_m"],
         "v_rest_raw": s["uncorrected"]["velocity_at_rest_mps"], "v_rest_cor": s["velocity_at_rest_mps"],
         "i_vs_ii": {"incl": sd["final_inclination_deg"] - s["final_inclination_deg"],
                     "az": float(angle_diff_deg(sd["final_azimuth_deg"], s["final_azimuth_deg"])),
@@ -71,6 +72,7 @@ def passes(e: dict, incl: float) -> dict:
         "II": abs(t["incl"]) < 0.15 and abs(t["az"]) < az_tol and abs(t["hd"]) < 2.0 and abs(t["v_pct"]) < 1.0
         and e["pos_pct"] < 2.0,
         "I~II": abs(d["incl"]) < 0.3 and abs(d["az"]) < 3.0 and abs(d["v_pct"]) < 1.0,
+        "II raw": abs(e["two_raw"]["incl"]) < 0.15 and abs(e["two_raw"]["az"]) < az_tol,
     }
 
 
@@ -98,9 +100,9 @@ def fmt(x, d=2):
 
 def accuracy_tables(rows) -> list[str]:
     out = ["| case | incl / az / head true (deg) | spin (deg) | Alg I raw: incl, az, head, v % | "
-           "Alg I corrected: incl, az, head, v % | Alg II: incl, az, head, v %, pos % | I vs II: incl, az, v % | "
-           "v at rest raw / cor (m/s) | targets I / II / I~II |",
-           "|---|---|---|---|---|---|---|---|---|"]
+           "Alg I corrected: incl, az, head, v % | Alg II: incl, az, head, v %, pos % | Alg II unsmoothed: incl, az, head, v %, pos % | "
+           "I vs II: incl, az, v % | v at rest raw / cor (m/s) | targets I / II / I~II |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         c, e, tr = r["case"], r["e"], r["truth"]
         name = {1: "exp1", 2: "exp2", 3: "exp3"}.get(c["seed"], f"seed {c['seed']}")
@@ -112,6 +114,8 @@ def accuracy_tables(rows) -> list[str]:
             f"{fmt(raw['incl'])}, {fmt(raw['az'], 1)}, {fmt(raw['hd'], 1)}, {fmt(raw['v_pct'])} | "
             f"{fmt(cor['incl'], 3)}, {fmt(cor['az'])}, {fmt(cor['hd'])}, {fmt(cor['v_pct'])} | "
             f"{fmt(two['incl'], 3)}, {fmt(two['az'])}, {fmt(two['hd'])}, {fmt(two['v_pct'])}, {e['pos_pct']:.2f} | "
+            f"{fmt(e['two_raw']['incl'], 3)}, {fmt(e['two_raw']['az'])}, {fmt(e['two_raw']['hd'])}, "
+            f"{fmt(e['two_raw']['v_pct'])}, {e['pos_raw_pct']:.2f} | "
             f"{fmt(d['incl'], 3)}, {fmt(d['az'])}, {fmt(d['v_pct'])} | "
             f"{fmt(e['v_rest_raw'])} / {fmt(e['v_rest_cor'])} | {ok} |"
         )
@@ -157,9 +161,17 @@ def summary_lines(rows) -> list[str]:
         f"Algorithm II on the same data: attitude <= {max(abs(e['two']['incl']) for e in ei):.4f} deg inclination, "
         f"velocity <= {max(abs(e['two']['v_pct']) for e in ei):.3f} %.")
     lines.append(
-        "- Algorithm II's attitude is the gyro integral over hang end -> rest start (~9.5 s): the mems angle random "
-        "walk (0.04 deg/sqrt(s)) alone gives ~0.13 deg per axis (1 sigma), i.e. ~2-3 deg of azimuth at 3-4 deg of "
-        "inclination; Algorithm I takes the tilt from the accelerometers at rest and is not subject to it.")
+        "- Algorithm II without the fixed-interval smoother (the seed's strapdown alone; `strapdown.smoother.unsmoothed` "
+        f"in the JSON): inclination and azimuth within target in {sum(r['ok']['II raw'] for r in rows)}/{n}, largest "
+        f"|error| inclination {mx('two_raw', 'incl'):.3f} deg, azimuth {mx('two_raw', 'az'):.2f} deg, heading "
+        f"{mx('two_raw', 'hd'):.2f} deg, terminal velocity {mx('two_raw', 'v_pct'):.2f} %, final position "
+        f"{max(r['e']['pos_raw_pct'] for r in rows):.2f} % of the path length.  Its attitude is "
+        "the gyro integral over hang end -> rest start (~9.5 s): the mems angle random walk (0.04 deg/sqrt(s)) alone "
+        "gives ~0.13 deg per axis (1 sigma), i.e. ~2-3 deg of azimuth at 3-4 deg of inclination, and the levelling "
+        "at the hang end carries 0.02-0.2 deg more (the in-run accelerometer fit brings the rest window to the hang "
+        "through the same noisy gyros).  The smoother (core/fixed_interval.py, beyond the seed) observes the final "
+        "tilt with the accelerometers at rest and the zero velocity there, weighted against the propagated tilt; the "
+        "heading stays the integrated gyro's.")
     nc = [r["e_nocal"] for r in rows]
     lines.append(
         "- without the bench calibration (in-run biases only; 1 % gyro scale errors over "
