@@ -143,8 +143,16 @@ def real_section(lines):
                           ("ours, no lag alignment", {"lag": 0}),
                           ("ours, start = mean mocap attitude", {"init": "mocap"}),
                           ("seed constant-rate update, same protocol", {"seed_update": True}),
-                          ("ours, T from the start of the recording", {"start": "recording"})):
-            e = evaluate(d, **kw)["errors_deg"]
+                          ("ours, T from the start of the recording", {"start": "recording"}),
+                          ("ours, fractional lag (same criterion, 0.05-sample grid)", {"lag": "fractional"}),
+                          ("with breaks (beyond the seed): causal re-levelling + gyro bias at each IMU-detected rest",
+                           {"breaks": True}),
+                          ("with breaks, re-levelling only (first-rest bias kept)", {"breaks": True, "rebias": False}),
+                          ("with breaks + fractional lag", {"breaks": True, "lag": "fractional"})):
+            r = evaluate(d, **kw)
+            e = r["errors_deg"]
+            if kw.get("lag") == "fractional":
+                label = f"{label}: {r['lag_samples']:.2f} samples"
             lines.append(f"| {trial} | {label} | {e[10.0]:.2f} | {e[30.0]:.2f} | {e[60.0]:.2f} | {limits[trial]} |")
     lines.append("")
 
