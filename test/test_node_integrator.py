@@ -12,7 +12,9 @@ from std_srvs.srv import Trigger
 
 from subsea_imu_ros.bagio import read_imu
 from subsea_imu_ros.conversions import Imu, Odometry, Path, samples_to_imu_msgs, stamp_to_ns
+from subsea_imu_ros.core.quality import clean_samples
 from subsea_imu_ros.core.strapdown import integrate
+from subsea_imu_ros.core.types import ImuSamples
 from subsea_imu_ros.nodes.calibration import CalibrationNode
 from subsea_imu_ros.nodes.integrator import IntegratorNode, corrected_batch
 from subsea_imu_ros.nodes.replay import ReplayNode
@@ -140,3 +142,46 @@ def test_ned_frame_publishes_in_odom_ned(ctx, drop_bag):
     c0 = np.asarray(odom[1].pose.covariance).reshape(6, 6)
     c1 = np.asarray(odom[-1].pose.covariance).reshape(6, 6)
     assert np.trace(c1) >= np.trace(c0) and np.allclose(c1, c1.T)
+
+
+def test_sample_faults_go_through_the_cores_sample_filter(ctx, capfd):
+    """NaN/Inf, repeated and backward stamps and gaps: the integrator keeps exactly the samples the
+    core's clean_samples keeps (SampleFilter), counts the same, logs each kind rate-limited, and
+    integrates across the gaps like the batch core."""
+    s = short_drop(seed=2).imu[:800]
+    t, w, f = s.t_ns.copy(), s.omega_b.copy(), s.f_b.copy()
+    w[100:120, 0] = np.nan       # 20 NaN samples in the hang (a hole the filter sees as a gap)
+    f[130, 2] = np.inf
+    t[300] = t[299]              # repeat
+    t[400] = t[398] - 1          # backwards
+    t[450:] += 100_000_000       # a 0.1 s gap
+    t[600:] += 5_000_000_000     # a 5 s gap
+    faulty = ImuSamples(t, w, f)
+    cleaned, report = clean_samples(faulty, gap_factor=3.0)
+    integ = ctx.add(IntegratorNode(context=ctx.context, parameter_overrides=_p(
+        imu_qos="reliable", idle_finish=0.3, correct_after_rest=False)))
+    src = ctx.add(Node("src", context=ctx.context))
+    pub = src.create_publisher(Imu, "imu/data_calibrated", imu_publisher_qos())
+    ex = SingleThreadedExecutor(context=ctx.context)
+    ex.add_node(integ)
+    ex.add_node(src)
+    assert spin_until(ex, lambda: pub.get_subscription_count() >= 1, 10)
+    for m in samples_to_imu_msgs(faulty):
+        pub.publish(m)
+    assert spin_until(ex, lambda: integ.received >= len(faulty) and integ._finished, 30)
+    assert integ.dropped_nonfinite == report.nonfinite == 21
+    assert integ.dropped_backwards == report.out_of_order_dropped == 2
+    assert integ.gaps == len(report.gaps) == 3
+    np.testing.assert_array_equal(integ.buffer.samples().t_ns, cleaned.t_ns)
+    # every usable sample from the alignment on is integrated, across the gaps, as the batch core does
+    start = integ.align_index
+    live = integ.trajectory
+    batch = integrate(cleaned[start:], integ.q0_nb, gravity_mps2=9.80665, max_dt_ratio=None)
+    assert np.array_equal(live.t_ns, batch.t_ns)
+    np.testing.assert_allclose(live.q_nb, batch.q_nb, atol=1e-12)
+    np.testing.assert_allclose(live.p_n, batch.p_n, atol=1e-9)
+    # logged with the counts, rate-limited (fewer lines than dropped samples)
+    err = capfd.readouterr().err
+    nan_lines = [line for line in err.splitlines() if "with NaN/Inf so far" in line]
+    assert 1 <= len(nan_lines) < 21, err
+    assert "integrating across it" in err and "time repeats" in err

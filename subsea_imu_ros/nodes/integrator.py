@@ -22,9 +22,19 @@ record is re-integrated exactly as the batch core does it (in-run biases from th
 state; ``header.frame_id`` as above), with a log line.  It is redone while more rest data arrives,
 so the last one equals the batch result on the whole record.
 
-Stamp faults: NaN/Inf samples and stamps that repeat or go backwards are dropped and counted; a step
-longer than ``gap_factor`` nominal periods is reported (integrated across, like the batch core).
-Service ``~/reset`` (std_srvs/Trigger) forgets everything and aligns again.
+Sample faults are handled by the core's :class:`~subsea_imu_ros.core.quality.SampleFilter`, the
+streaming form of the ``clean_samples`` the launch summary uses: NaN/Inf samples and stamps that
+repeat or go backwards are dropped and counted (``dropped_nonfinite``, ``dropped_duplicates``,
+``dropped_backwards``); a step longer than ``gap_factor`` times the reference interval (the median
+of the first 64) is counted (``gaps``) and integrated across, as the batch core does.  Each kind is
+logged at most every 5 s, with the running count.
+
+Restart semantics -- **reset**: the node keeps nothing across a restart (nor across the service
+``~/reset``, std_srvs/Trigger).  A new process waits for ``align_window`` s at rest in the stream
+(the rest of the hang, or the seabed rest if it came up after the release), says in its log where
+it aligned, publishes nothing before that, and integrates from there; its corrected solution then
+covers the launch it saw.  The launch summary does not depend on the integrator (the summary node
+keeps its own record).
 """
 
 from __future__ import annotations
@@ -32,7 +42,6 @@ from __future__ import annotations
 import math
 import sys
 import time
-from collections import deque
 
 import numpy as np
 from rclpy.node import Node
@@ -45,6 +54,7 @@ from ..core.angles import heading_deg, inclination_deg, tilt_azimuth_deg
 from ..core.error_growth import ErrorGrowth
 from ..core.errors import DataError, SegmentationError, SubseaImuError
 from ..core.frames import C_ENU_NED, NS_PER_S
+from ..core.quality import SampleFilter
 from ..core.rest import detect_rest_windows
 from ..core.strapdown import Strapdown, Trajectory, align
 from ..core.types import ImuSamples
@@ -95,15 +105,15 @@ class IntegratorNode(Node):
         self._reset_state()
         self.get_logger().info(
             f"strapdown in {c.odom_frame} ({c.nav_frame.upper()}), g = {c.gravity_mps2:g} m/s^2, "
-            f"initial azimuth {c.initial_azimuth_deg:g} deg; waiting for {c.align_window:g} s at rest to align"
+            f"initial azimuth {c.initial_azimuth_deg:g} deg; waiting for {c.align_window:g} s at rest to align "
+            "(nothing is published before)"
         )
 
     # -- state ----------------------------------------------------------------------------------
     def _reset_state(self) -> None:
         self.buffer = SampleBuffer(self.cfg.buffer_max_samples)
         self._pending: list[tuple[int, tuple, tuple]] = []
-        self._dts: deque = deque(maxlen=64)
-        self._last_t_ns: int | None = None
+        self.filter = SampleFilter(gap_factor=self.cfg.gap_factor)
         self._last_rx = time.monotonic()
         self.sd: Strapdown | None = None
         self.q0_nb: np.ndarray | None = None
@@ -121,9 +131,6 @@ class IntegratorNode(Node):
         self._var_w = np.zeros(3)
         self._var_f = np.zeros(3)
         self.received = 0
-        self.dropped_nonfinite = 0
-        self.dropped_backwards = 0
-        self.gaps = 0
         self.corrected = None  # (segments, biases, StrapdownResult) of the latest correction
         self.corrected_samples = 0
         self._corr_tried_n = 0
@@ -150,33 +157,44 @@ class IntegratorNode(Node):
             self.get_logger().warning(text)
 
     # -- input ----------------------------------------------------------------------------------
+    # counts of the core's sample filter (since start or ~/reset)
+    @property
+    def dropped_nonfinite(self) -> int:
+        return self.filter.nonfinite
+
+    @property
+    def dropped_duplicates(self) -> int:
+        return self.filter.duplicates
+
+    @property
+    def dropped_backwards(self) -> int:
+        """Samples dropped for their stamp: repeated or earlier than the latest accepted one."""
+        return self.filter.duplicates + self.filter.backwards
+
+    @property
+    def gaps(self) -> int:
+        return self.filter.gaps
+
     def _on_imu(self, msg: Imu) -> None:
         self.received += 1
         self._last_rx = time.monotonic()
         av, la = msg.angular_velocity, msg.linear_acceleration
         w = (av.x, av.y, av.z)
         f = (la.x, la.y, la.z)
-        if not (all(map(math.isfinite, w)) and all(map(math.isfinite, f))):
-            self.dropped_nonfinite += 1
-            self._warn("nan", f"dropped {self.dropped_nonfinite} Imu message(s) with NaN/Inf")
-            return
         t = stamp_to_ns(msg.header.stamp)
-        last = self._last_t_ns
-        if last is not None:
-            if t <= last:
-                self.dropped_backwards += 1
-                what = "repeats" if t == last else "goes backwards"
-                self._warn("back", f"time {what} at {t / NS_PER_S:.6f} s (previous {last / NS_PER_S:.6f} s): "
-                           f"sample dropped ({self.dropped_backwards} so far)")
-                return
-            dt = t - last
-            if len(self._dts) >= 8 and dt > self.cfg.gap_factor * np.median(self._dts):
-                self.gaps += 1
-                self._warn("gap", f"gap of {dt / NS_PER_S:.4f} s in the IMU stamps at {last / NS_PER_S:.6f} s "
-                           f"({self.gaps} so far); integrating across it")
+        flt = self.filter
+        last, gaps = flt.last_t_ns, flt.gaps
+        if not flt.accept(t, w, f):
+            if not (all(map(math.isfinite, w)) and all(map(math.isfinite, f))):
+                self._warn("nan", f"dropped {flt.nonfinite} Imu message(s) with NaN/Inf so far")
             else:
-                self._dts.append(dt)
-        self._last_t_ns = t
+                what = "repeats" if t == last else "goes backwards"
+                self._warn("back", f"time {what} at {t / NS_PER_S:.6f} s (latest {last / NS_PER_S:.6f} s): sample "
+                           f"dropped ({flt.duplicates} repeated, {flt.backwards} backwards so far)")
+            return
+        if flt.gaps > gaps:
+            self._warn("gap", f"gap of {flt.last_gap_s:.4f} s in the IMU stamps ({flt.gaps} so far); "
+                       "integrating across it, as the batch core does")
         cw, cf = msg.angular_velocity_covariance, msg.linear_acceleration_covariance
         self._var_w = np.array((cw[0], cw[4], cw[8]))
         self._var_f = np.array((cf[0], cf[4], cf[8]))
