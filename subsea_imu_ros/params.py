@@ -192,8 +192,9 @@ REPLAY = (
     Spec("qos_depth", 1000, "history depth of the published IMU topics", read_only=True, lo=1, hi=100000),
     Spec("exit_at_end", True, "shut down (exit 0) at the end of the bag unless looping", read_only=True),
     Spec("progress_period", 5.0, "seconds between progress log lines (0 = none)", lo=0.0),
-    Spec("ack_timeout", 10.0, "end of bag: seconds to wait for subscribers to acknowledge (plus the time to "
-         "take what is in flight); rate 0: seconds a message may wait on full histories",
+    Spec("ack_timeout", 30.0, "end of bag: seconds to wait for subscribers to acknowledge (plus the time to "
+         "take what is in flight); rate 0: seconds a message may wait on full histories (longer than Fast "
+         "DDS's 20 s lease, so a killed subscriber is waited out)",
          read_only=True, lo=0.0),
 )
 

@@ -58,3 +58,71 @@ class RosContext:
             except Exception:
                 pass
         rclpy.try_shutdown(context=self.context)
+
+
+class Proc:
+    """An installed executable (``install_dir``: colcon install) in a subprocess, its output drained
+    by a thread (so pipes never fill); ``wait_for`` polls the output with a deadline."""
+
+    def __init__(self, colcon_install, ros_env, name, *params, env=None):
+        import subprocess
+        import threading
+
+        from conftest import installed_executable
+
+        args = [str(installed_executable(colcon_install, name)), "--ros-args"]
+        for p in params:
+            args += ["-p", p]
+        self.name = name
+        self.lines: list[str] = []
+        self.p = subprocess.Popen(args, env=env or ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                  text=True)
+        self._t = threading.Thread(target=self._drain, daemon=True)
+        self._t.start()
+
+    def _drain(self):
+        for line in self.p.stdout:
+            self.lines.append(line)
+
+    @property
+    def out(self) -> str:
+        return "".join(self.lines)
+
+    def count(self, needle: str) -> int:
+        return sum(needle in line for line in list(self.lines))
+
+    def wait_for(self, needle: str, timeout_s: float = 60.0, count: int = 1) -> None:
+        deadline = time.monotonic() + timeout_s
+        while self.count(needle) < count:
+            if time.monotonic() > deadline or (self.p.poll() is not None and self.count(needle) < count):
+                self._t.join(timeout=1)
+                raise AssertionError(f"{self.name}: {needle!r} (x{count}) not seen within {timeout_s} s "
+                                     f"(exit {self.p.poll()}):\n{self.out}")
+            self._t.join(timeout=0.05)
+
+    def stop(self, sig=None, timeout_s: float = 30.0) -> int:
+        import signal
+
+        if self.p.poll() is None:
+            self.p.send_signal(signal.SIGINT if sig is None else sig)
+        code = self.p.wait(timeout=timeout_s)
+        self._t.join(timeout=5)
+        return code
+
+    def finish(self, timeout_s: float = 60.0) -> int:
+        """Wait for the process to end by itself (bounded)."""
+        code = self.p.wait(timeout=timeout_s)
+        self._t.join(timeout=5)
+        return code
+
+    def kill(self) -> None:
+        """Teardown: SIGCONT (if stopped) and SIGKILL if it still runs."""
+        import signal
+
+        if self.p.poll() is None:
+            try:
+                self.p.send_signal(signal.SIGCONT)
+                self.p.kill()
+                self.p.wait(timeout=30)
+            except (ProcessLookupError, OSError):
+                pass

@@ -2,6 +2,8 @@
 
 Documented semantics (tested here):
 
+Killed / restarted integrator and calibration, held streams and signals: test_hardening_faults.py.
+
 * **replay killed mid-bag** -- the bag is opened read-only: it is byte-for-byte unchanged and plays
   completely afterwards.
 * **incompatible QoS** -- reported on both sides by rclpy's QoS event callbacks (the nodes keep the
@@ -21,17 +23,15 @@ import hashlib
 import io
 import json
 import signal
-import subprocess
 import threading
 import time
 
 import pytest
-from conftest import installed_executable
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from ros_fixtures import RosContext, short_drop, spin_until, write_session_bag
+from ros_fixtures import Proc, RosContext, short_drop, spin_until, write_session_bag
 from std_srvs.srv import Trigger
 
 from subsea_imu_ros.bagio import read_imu
@@ -56,43 +56,6 @@ def cli_summary(bag) -> dict:
     with contextlib.redirect_stdout(out):
         assert cli_main(["summary", str(bag), "--json", "--initial-azimuth-deg", str(AZ)]) == 0
     return json.loads(out.getvalue())
-
-
-# -- processes ------------------------------------------------------------------------------------
-class Proc:
-    """An installed executable with its output drained by a thread (so pipes never fill)."""
-
-    def __init__(self, colcon_install, ros_env, name, *params):
-        args = [str(installed_executable(colcon_install, name)), "--ros-args"]
-        for p in params:
-            args += ["-p", p]
-        self.name = name
-        self.lines: list[str] = []
-        self.p = subprocess.Popen(args, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        self._t = threading.Thread(target=self._drain, daemon=True)
-        self._t.start()
-
-    def _drain(self):
-        for line in self.p.stdout:
-            self.lines.append(line)
-
-    @property
-    def out(self) -> str:
-        return "".join(self.lines)
-
-    def wait_for(self, needle: str, timeout_s: float = 60.0) -> None:
-        deadline = time.monotonic() + timeout_s
-        while needle not in self.out:
-            if time.monotonic() > deadline or (self.p.poll() is not None and needle not in self.out):
-                raise AssertionError(f"{self.name}: {needle!r} not seen within {timeout_s} s:\n{self.out}")
-            self._t.join(timeout=0.05)
-
-    def stop(self, sig=signal.SIGINT, timeout_s: float = 30.0) -> int:
-        if self.p.poll() is None:
-            self.p.send_signal(sig)
-        code = self.p.wait(timeout=timeout_s)
-        self._t.join(timeout=5)
-        return code
 
 
 READY = {"calibration": "no calibration_file: identity", "integrator": "waiting for",

@@ -11,15 +11,27 @@ sample rate (median of the recent stamp steps); without a noise model the incomi
 file is refused (the reason is the ``set_parameters`` answer and a log line) and the old
 calibration stays in force.  Samples with NaN/Inf are dropped, counted (``dropped_nonfinite``) and
 reported at most every ``log_throttle`` seconds.
+
+Restart semantics: the node keeps no state but its calibration (and the latest temperature
+reading), so a restarted node simply **continues** applying its file to the samples it receives;
+the samples that arrived while it was down are missing downstream (the summary reports the gap).
+Back-pressure: ``imu/data_calibrated`` is reliable keep-all.  When a reliable subscriber stops
+acknowledging (slow, stopped, or killed and still matched until its DDS lease expires, 20 s by
+default with Fast DDS) and 5000 messages are outstanding, ``publish`` is refused; the node then
+**holds** the sample (retries it, warning every ``log_throttle`` s) instead of dropping it -- which
+in turn holds its own input, and so a rate-0 replay, until the subscriber catches up or is gone.
 """
 
 from __future__ import annotations
 
 import math
 import sys
+import time
 from collections import deque
 
 import numpy as np
+import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.node import Node
 
 from .. import params as P
@@ -48,6 +60,7 @@ class CalibrationNode(Node):
 
     def __init__(self, exit_request: ExitRequest | None = None, *, defaults=None, **node_kw):
         super().__init__("calibration", **node_kw)
+        self._exit = exit_request or ExitRequest()
         self.cfg = P.CalibrationConfig.from_values(P.declare(self, P.CALIBRATION, defaults))
         self.calibration = _load(self.cfg.calibration_file)
         self._cov_cache: dict = {}
@@ -59,6 +72,7 @@ class CalibrationNode(Node):
         self.published = 0
         self.dropped_nonfinite = 0
         self._warned_at: dict[str, float] = {}
+        self._held_warned = -math.inf
         self.pub = self.create_publisher(Imu, "imu/data_calibrated", imu_publisher_qos(self.cfg.qos_reliability))
         sub_qos = imu_subscription_qos(self.cfg.imu_qos)
         self.create_subscription(Imu, "imu/data_raw", self._on_imu, sub_qos)
@@ -133,6 +147,8 @@ class CalibrationNode(Node):
         return self._temperature_c
 
     def _on_imu(self, msg: Imu) -> None:
+        if self._exit.requested:  # shutting down: do not start holding a sample again
+            return
         self.received += 1
         av, la = msg.angular_velocity, msg.linear_acceleration
         w = (av.x, av.y, av.z)
@@ -161,8 +177,34 @@ class CalibrationNode(Node):
         if cov is not None:
             msg.angular_velocity_covariance = cov[0].reshape(9)
             msg.linear_acceleration_covariance = cov[1].reshape(9)
-        self.pub.publish(msg)
-        self.published += 1
+        if self._publish(msg):
+            self.published += 1
+
+    def _publish(self, msg: Imu) -> bool:
+        """Publish, holding the sample while the writer refuses it (see the module docstring)."""
+        held_since = None
+        while True:
+            try:
+                self.pub.publish(msg)
+            except RCLError as err:
+                if self._exit.requested or not rclpy.ok(context=self.context):
+                    return False
+                now = time.monotonic()  # wall time: a sim clock does not advance while we hold
+                if held_since is None:
+                    held_since = now
+                if now - self._held_warned >= self.cfg.log_throttle:
+                    self._held_warned = now
+                    self.get_logger().warning(
+                        f"{self.pub.topic_name}: holding the stream at the sample of "
+                        f"{stamp_to_ns(msg.header.stamp) / NS_PER_S:.3f} s ({now - held_since:.1f} s so far): a "
+                        f"reliable subscriber is not acknowledging (slow, stopped, or gone and not yet timed out "
+                        f"by discovery) ({type(err).__name__})")
+                time.sleep(0.01)  # a refusal normally takes the writer's 100 ms blocking time
+                continue
+            if held_since is not None:
+                self.get_logger().info(f"{self.pub.topic_name}: stream released after "
+                                       f"{time.monotonic() - held_since:.1f} s held")
+            return True
 
 
 def main(args=None) -> int:

@@ -294,13 +294,24 @@ class ReplayNode(Node):
             except _rclpy.RCLError:
                 continue
 
+    def _wait_acked(self, pub, timeout_s: float) -> bool:
+        """``pub.wait_for_all_acked`` in 0.1 s slices, so a stop is seen within 0.1 s (destroy_node
+        joins this thread for 5 s only).  False on timeout or stop."""
+        deadline = time.monotonic() + timeout_s
+        while not self._stop:
+            if pub.wait_for_all_acked(Duration(seconds=min(0.1, max(0.0, deadline - time.monotonic())))):
+                return True
+            if time.monotonic() >= deadline:
+                return False
+        return False
+
     def _drain(self, send_rate: float) -> None:
         """Wait for every acknowledgement: ``ack_timeout`` plus the time the subscribers need for
         what can be in flight, estimated at the rate the messages were sent (at rate 0 the rate the
         subscribers took them)."""
         budget = self.cfg.ack_timeout + min(self.published_total, IN_FLIGHT_MAX) / max(send_rate, 1.0)
         for pub in self._pubs.values():
-            if not pub.wait_for_all_acked(Duration(seconds=budget)):
+            if not self._wait_acked(pub, budget) and not self._stop:
                 self.get_logger().warning(
                     f"{pub.topic_name}: not every subscriber acknowledged within {budget:.1f} s: the last "
                     f"messages may not have reached them"

@@ -1,0 +1,291 @@
+"""Issue 8 item 4 (faults) with the installed executables as separate processes.
+
+The semantics tested here are documented in README.md ("Faults: kill, restart, signals") and
+msg_conventions/interfaces.md:
+
+* **integrator killed and restarted** -- *reset*: the new process knows nothing of the old one; it
+  aligns again on the next motionless stretch (its log says where), publishes nothing before that,
+  and its corrected solution matches the undisturbed one.  The summary keeps its own record, so
+  the next launch summary is exactly the undisturbed one.
+* **calibration killed and restarted** -- *continue*: it applies its file again to what arrives;
+  the samples missed while it was down are a gap in the summary's record, reported in
+  ``warnings`` / ``quality``; a gap in the hang leaves the headline numbers within tolerance.
+* **a subscriber that stops acknowledging** (SIGKILL while DDS still has it matched, SIGSTOP) -- the
+  reliable keep-all writers upstream **hold** the stream (no sample is dropped) and go on when it
+  is dropped from the graph; a held replay still stops at once on SIGINT.  (A SIGSTOPped reader
+  that resumes with a 5000-sample backlog sometimes never acknowledges the rest -- Fast DDS 2.14:
+  the writer then holds for good; seen in 2 of 4 runs, so it is not asserted here.)
+* **SIGINT/SIGTERM** at any time after start, repeated, even during the shutdown: exit 0, no
+  traceback.
+
+Every wait is bounded and polls a condition (log lines, message counts); nothing is timed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import re
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from ros_fixtures import Proc, RosContext, short_drop, spin_until, write_session_bag
+from std_srvs.srv import Trigger
+
+from subsea_imu_ros.bagio import read_imu
+from subsea_imu_ros.cli import main as cli_main
+from subsea_imu_ros.conversions import Imu, Odometry, stamp_to_ns
+from subsea_imu_ros.core.angles import heading_deg, inclination_deg
+from subsea_imu_ros.core.frames import NS_PER_S
+from subsea_imu_ros.qos import imu_subscription_qos, latched_qos
+
+pytestmark = pytest.mark.ros
+AZ = 30.0
+READY = {"calibration": "no calibration_file: identity", "integrator": "waiting for",
+         "summary": "serving /launch_summary"}
+PARAMS = {"calibration": ("imu_qos:=reliable",),
+          "integrator": ("imu_qos:=reliable", f"initial_azimuth_deg:={AZ}"),
+          "summary": ("imu_qos:=reliable", f"initial_azimuth_deg:={AZ}")}
+HELD = "holding the stream"
+
+
+@pytest.fixture(scope="module")
+def drop_bag(tmp_path_factory):
+    # 12 s hang: a node restarted early in it leaves enough hang to level and to estimate biases
+    return write_session_bag(short_drop(seed=21, hang_s=12.0), tmp_path_factory.mktemp("faults") / "drop")
+
+
+@pytest.fixture(scope="module")
+def long_bag(tmp_path_factory):
+    # ~16k messages: well over the 5000 a Fast DDS keep-all writer keeps for a reader that does not
+    # acknowledge, however far ahead the replay is when a subscriber stops (with ~9k it was once
+    # already near the end, and the writers never had to hold)
+    return write_session_bag(short_drop(seed=22, hang_s=150.0), tmp_path_factory.mktemp("faults") / "long")
+
+
+def cli_summary(bag) -> dict:
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert cli_main(["summary", str(bag), "--json", "--initial-azimuth-deg", str(AZ)]) == 0
+    return json.loads(out.getvalue())
+
+
+class Graph:
+    """Processes of one test (killed at teardown) and an in-test probe node."""
+
+    def __init__(self, colcon_install, ros_env):
+        self.install, self.env = colcon_install, ros_env
+        self.procs: list[Proc] = []
+        self.ctx = RosContext()
+        self.node = self.ctx.add(Node("faults_probe", context=self.ctx.context))
+        self.stamps: list[int] = []  # imu/data_calibrated as a reliable keep-all reader sees it
+        self.node.create_subscription(Imu, "imu/data_calibrated",
+                                      lambda m: self.stamps.append(stamp_to_ns(m.header.stamp)),
+                                      imu_subscription_qos("reliable"))
+        self.corrected: list[Odometry] = []
+        self.node.create_subscription(Odometry, "strapdown/corrected/odometry", self.corrected.append, latched_qos())
+        self.ex = SingleThreadedExecutor(context=self.ctx.context)
+        self.ex.add_node(self.node)
+
+    def start(self, name, *extra) -> Proc:
+        p = Proc(self.install, self.env, name, *PARAMS.get(name, ()), *extra)
+        self.procs.append(p)
+        if name in READY:
+            p.wait_for(READY[name])
+        return p
+
+    def until(self, predicate, timeout_s=60.0, what="condition"):
+        assert spin_until(self.ex, predicate, timeout_s), (
+            f"{what} not reached within {timeout_s} s (probe has {len(self.stamps)} samples)\n"
+            + "\n".join(f"--- {p.name} (exit {p.p.poll()}):\n{''.join(p.lines[-15:])}" for p in self.procs))
+
+    def finished(self, p: Proc, timeout_s: float) -> int:
+        """Wait for ``p`` to exit by itself while the probe keeps spinning (a probe that stops
+        taking would itself be a subscriber that does not acknowledge)."""
+        self.until(lambda: p.p.poll() is not None, timeout_s, f"{p.name} exit")
+        return p.finish(10)
+
+    def subscribed(self, calibrated: int, raw: int = 1):
+        self.until(lambda: self.node.count_subscribers("imu/data_calibrated") >= calibrated
+                   and self.node.count_subscribers("imu/data_raw") >= raw, 30, "subscriptions")
+
+    def summary(self, samples: int = 0, last_s: float | None = None, timeout_s=60.0) -> dict:
+        """The launch summary once it is complete, covers ``samples`` samples and (``last_s``) ends
+        with the sample of that stamp (polled, bounded)."""
+        cli = self.node.create_client(Trigger, "/launch_summary")
+        self.until(cli.service_is_ready, timeout_s, "launch_summary service")
+        deadline = time.monotonic() + timeout_s
+        while True:
+            fut = cli.call_async(Trigger.Request())
+            self.until(fut.done, timeout_s, "launch_summary answer")
+            resp = fut.result()
+            if resp.success:
+                d = json.loads(resp.message)
+                if d["samples"] >= samples and (last_s is None or abs(d["phases"]["rest"][1] - last_s) < 1e-6):
+                    return d
+            assert time.monotonic() < deadline, f"no complete summary of {samples} samples: {resp.message}"
+            spin_until(self.ex, lambda: False, 0.2)
+
+    def close(self):
+        for p in self.procs:
+            p.kill()
+        self.ctx.close()
+
+
+@pytest.fixture
+def graph(colcon_install, ros_env):
+    g = Graph(colcon_install, ros_env)
+    yield g
+    g.close()
+
+
+def _kill(p: Proc) -> None:
+    p.p.kill()
+    assert p.p.wait(timeout=30) == -signal.SIGKILL
+
+
+def _stop_all(procs: dict) -> None:
+    codes = {name: p.stop() for name, p in procs.items()}
+    assert codes == dict.fromkeys(procs, 0), {n: procs[n].out for n in procs}
+    for p in procs.values():
+        assert "Traceback" not in p.out, p.out
+
+
+def _aligned_from_s(out: str) -> float:
+    m = re.findall(r"aligned on \d+ samples at rest from ([0-9.]+) s", out)
+    assert m, out
+    return float(m[-1])
+
+
+@pytest.mark.slow
+def test_integrator_killed_and_restarted_realigns_and_the_summary_is_unchanged(graph, drop_bag):
+    imu = read_imu(drop_bag)
+    n = len(imu)
+    procs = {name: graph.start(name) for name in ("summary", "integrator", "calibration")}
+    graph.subscribed(calibrated=3)
+    replay = graph.start("replay", f"bag:={drop_bag}", "rate:=1.0", "wait_for_subscribers:=1")
+    graph.until(lambda: len(graph.stamps) >= 200, 60, "200 samples into the hang")
+    _kill(procs["integrator"])
+    killed_at_s = graph.stamps[-1] / NS_PER_S
+    procs["integrator"] = graph.start("integrator")
+    assert graph.finished(replay, 120) == 0, replay.out
+    graph.until(lambda: len(graph.stamps) >= n, 120, "every sample at the probe")
+    assert len(graph.stamps) == n  # the calibration kept publishing: nothing lost downstream
+    new = procs["integrator"]
+    new.wait_for("corrected", 60)
+    # reset: the new integrator aligned again, on samples after the kill, before publishing
+    assert _aligned_from_s(new.out) > killed_at_s
+    assert new.out.index("aligned on") < new.out.index("corrected")
+    # its corrected solution (from the hang it saw) agrees with the undisturbed batch strapdown
+    ref = cli_summary(drop_bag)
+    graph.until(lambda: graph.corrected and stamp_to_ns(graph.corrected[-1].header.stamp) == imu.t_ns[-1],
+                30, "the corrected odometry of the whole launch")
+    o = graph.corrected[-1].pose.pose.orientation
+    q = np.array([o.x, o.y, o.z, o.w])
+    assert abs(float(inclination_deg(q)) - ref["strapdown"]["final_inclination_deg"]) < 0.3
+    assert abs((float(heading_deg(q)) - ref["strapdown"]["final_heading_deg"] + 180) % 360 - 180) < 1.0
+    # the summary keeps its own record: exactly the undisturbed summary
+    assert graph.summary(n) == ref
+    _stop_all(procs)
+
+
+@pytest.mark.slow
+def test_calibration_killed_and_restarted_in_the_hang_reports_the_gap_and_keeps_the_headline(graph, drop_bag):
+    last_ns = int(read_imu(drop_bag).t_ns[-1])
+    n = len(read_imu(drop_bag))
+    procs = {name: graph.start(name) for name in ("summary", "integrator", "calibration")}
+    graph.subscribed(calibrated=3)
+    replay = graph.start("replay", f"bag:={drop_bag}", "rate:=1.0", "wait_for_subscribers:=1")
+    graph.until(lambda: len(graph.stamps) >= 200, 60, "200 samples into the hang")
+    _kill(procs["calibration"])
+    procs["calibration"] = graph.start("calibration")
+    assert graph.finished(replay, 120) == 0, replay.out
+    graph.until(lambda: graph.stamps and graph.stamps[-1] == last_ns, 30, "the last sample")
+    ref = cli_summary(drop_bag)
+    s = graph.summary(last_s=last_ns / NS_PER_S)
+    # continue: the only samples missing are one stretch, the downtime, reported as one more gap
+    lost = n - s["samples"]
+    assert lost > 0
+    assert s["quality"]["gaps"] == ref["quality"]["gaps"] + 1
+    dt = 1.0 / ref["quality"]["nominal_rate_hz"]
+    assert abs(s["quality"]["missing_s"] - ref["quality"]["missing_s"] - lost * dt) < 0.5 * dt
+    assert any("gap(s)" in w and "before the release" in w for w in s["warnings"]), s["warnings"]
+    # the gap is in the hang: the results do not depend on it
+    assert abs(s["release_time"] - ref["release_time"]) < 0.02
+    assert abs(s["final_inclination_deg"] - ref["final_inclination_deg"]) < 0.3
+    assert abs((s["final_heading_deg"] - ref["final_heading_deg"] + 180) % 360 - 180) < 0.5
+    assert abs(s["terminal_velocity_mps"] - ref["terminal_velocity_mps"]) < 0.1
+    _stop_all(procs)
+
+
+@pytest.mark.slow
+def test_a_killed_subscriber_holds_the_stream_until_dds_drops_it_then_everything_arrives(graph, long_bag):
+    imu = read_imu(long_bag)
+    procs = {name: graph.start(name) for name in ("summary", "integrator", "calibration")}
+    graph.subscribed(calibrated=3)
+    replay = graph.start("replay", f"bag:={long_bag}", "rate:=0.0", "wait_for_subscribers:=1")
+    graph.until(lambda: len(graph.stamps) >= 500, 60, "500 samples")
+    _kill(procs["integrator"])
+    procs["integrator"] = graph.start("integrator")
+    # the dead reader stays matched until its lease expires (Fast DDS: 20 s); meanwhile the writers hold
+    assert graph.finished(replay, 180) == 0, replay.out
+    graph.until(lambda: len(graph.stamps) >= len(imu), 120, "every sample at the probe")
+    assert graph.stamps == imu.t_ns.tolist()
+    assert procs["calibration"].count(HELD) >= 1 and procs["calibration"].count("stream released") >= 1
+    assert graph.summary(len(imu)) == cli_summary(long_bag)
+    procs["integrator"].wait_for("corrected", 60)  # the restarted one aligned in the hang and corrected
+    _stop_all(procs)
+
+
+def test_a_held_replay_stops_at_once_on_sigint(graph, long_bag):
+    cal = graph.start("calibration")
+    graph.subscribed(calibrated=1)
+    replay = graph.start("replay", f"bag:={long_bag}", "rate:=0.0", "wait_for_subscribers:=1")
+    graph.until(lambda: len(graph.stamps) >= 200, 60, "200 samples")
+    cal.p.send_signal(signal.SIGSTOP)
+    replay.wait_for("history full", 60)
+    assert replay.stop(signal.SIGINT, timeout_s=30) == 0, replay.out
+    assert "Traceback" not in replay.out
+    cal.p.send_signal(signal.SIGCONT)
+    assert cal.stop() == 0 and "Traceback" not in cal.out
+
+
+def _hammer(p: Proc, deadline_s: float = 60.0) -> int:
+    """SIGTERM and SIGINT, alternately, every 2 ms until the process has exited (bounded)."""
+    k = 0
+    for _ in range(int(deadline_s / 0.002)):
+        if p.p.poll() is not None:
+            break
+        try:
+            p.p.send_signal((signal.SIGTERM, signal.SIGINT)[k % 2])
+        except ProcessLookupError:
+            break
+        k += 1
+        try:
+            p.p.wait(timeout=0.002)
+        except subprocess.TimeoutExpired:
+            pass
+    return k
+
+
+@pytest.mark.parametrize("name", ["calibration", "integrator", "summary", "replay", "pipeline"])
+def test_repeated_signals_during_shutdown_still_exit_0_without_traceback(colcon_install, ros_env, drop_bag, name):
+    params = {"replay": (f"bag:={drop_bag}", "rate:=0.0"),
+              "pipeline": (f"bag:={drop_bag}", "rate:=0.0", f"initial_azimuth_deg:={AZ}")}.get(name, ())
+    ready = {"replay": "end of bag", "pipeline": "end of bag"}.get(name, READY.get(name))
+    p = Proc(colcon_install, ros_env, name, *params)
+    try:
+        p.wait_for(ready, 60)
+        sent = _hammer(p)
+        code = p.finish(30)
+    finally:
+        p.kill()
+    assert sent >= 1
+    assert code == 0, f"{name}: exit {code} after {sent} signals:\n{p.out}"
+    assert "Traceback" not in p.out and "KeyboardInterrupt" not in p.out, p.out
