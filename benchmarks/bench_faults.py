@@ -1,0 +1,242 @@
+"""Benchmark (issue 8 item 4): what a node killed and restarted mid-replay costs the launch summary.
+
+Runs calibration, integrator and summary (``imu_qos: reliable``) and the replay as separate
+processes in an isolated ROS domain on localhost, SIGKILLs the ``victim`` once the replay has
+published ``--kill-after`` Imu messages (its progress log), starts it again, and after the end of
+the bag asks ``launch_summary``.  Reported per run: samples the summary got (of the bag's), the
+stream gap the summary reports, how long the writers held the stream for a dead reader (the
+"stream released after X s held" log lines), the replay's exit status, whether the restarted
+integrator aligned again (and published a corrected solution), and the headline differences from
+``subsea-imu summary BAG --json`` of the same bag.
+
+    .venv/bin/python benchmarks/bench_faults.py [--runs 2] [--out benchmarks/results/faults.md]
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import os
+import platform
+import random
+import re
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "benchmarks"))
+sys.path.insert(0, str(REPO / "test"))
+
+class Proc:
+    def __init__(self, name: str, params: list[str], env: dict):
+        code = f"import sys; from subsea_imu_ros.nodes.{name} import main; sys.exit(main())"
+        args = [sys.executable, "-c", code, "--ros-args"]
+        for p in params:
+            args += ["-p", p]
+        self.name = name
+        self.lines: list[str] = []
+        self.p = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        self.t = threading.Thread(target=lambda: [self.lines.append(ln) for ln in self.p.stdout], daemon=True)
+        self.t.start()
+
+    @property
+    def out(self) -> str:
+        return "".join(self.lines)
+
+    def wait_for(self, needle: str, timeout_s: float) -> bool:
+        deadline = time.monotonic() + timeout_s
+        while needle not in self.out and time.monotonic() < deadline and self.p.poll() is None:
+            self.t.join(timeout=0.1)
+        return needle in self.out
+
+    def peak_rss_mb(self) -> float | None:
+        try:
+            for line in Path(f"/proc/{self.p.pid}/status").read_text().splitlines():
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+        except OSError:
+            return None
+        return None
+
+    def stop(self, timeout_s: float = 60.0) -> int:
+        if self.p.poll() is None:
+            self.p.send_signal(signal.SIGINT)
+        code = self.p.wait(timeout=timeout_s)
+        self.t.join(timeout=5)
+        return code
+
+
+def call_summary(env: dict, timeout_s: float) -> dict:
+    code = (
+        "import json, sys, time, rclpy\n"
+        "from rclpy.node import Node\nfrom std_srvs.srv import Trigger\n"
+        "rclpy.init(); n = Node('bench_client'); c = n.create_client(Trigger, '/launch_summary')\n"
+        "t = time.monotonic()\n"
+        "while not c.service_is_ready() and time.monotonic() - t < 30: rclpy.spin_once(n, timeout_sec=0.1)\n"
+        "f = c.call_async(Trigger.Request())\n"
+        f"while not f.done() and time.monotonic() - t < {timeout_s}: rclpy.spin_once(n, timeout_sec=0.1)\n"
+        "r = f.result(); print(json.dumps({'success': r.success, 'message': r.message}))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=timeout_s + 60)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+
+AZ = 30.0
+PARAMS = {"calibration": ["imu_qos:=reliable"],
+          "integrator": ["imu_qos:=reliable", f"initial_azimuth_deg:={AZ}"],
+          "summary": ["imu_qos:=reliable", f"initial_azimuth_deg:={AZ}"]}
+READY = {"calibration": "no calibration_file", "integrator": "waiting for", "summary": "serving"}
+# (victim, rate, hang_s, kill after N published messages)
+SCENARIOS = [("integrator", 1.0, 12.0, 200), ("calibration", 1.0, 12.0, 200),
+             ("integrator", 0.0, 80.0, 1000), ("calibration", 0.0, 80.0, 1000)]
+
+
+def make_bag(path: Path, hang_s: float, seed: int) -> Path:
+    from ros_fixtures import short_drop, write_session_bag
+
+    return write_session_bag(short_drop(seed=seed, hang_s=hang_s), path)
+
+
+def cli_summary(bag: Path) -> dict:
+    from subsea_imu_ros.cli import main as cli_main
+
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert cli_main(["summary", str(bag), "--json", "--initial-azimuth-deg", str(AZ)]) == 0
+    return json.loads(out.getvalue())
+
+
+def start(name: str, env: dict, extra=()) -> Proc:
+    p = Proc(name, PARAMS.get(name, []) + list(extra), env)
+    if name in READY and not p.wait_for(READY[name], 120):
+        raise RuntimeError(f"{name} did not start:\n{p.out}")
+    return p
+
+
+def published(replay: Proc) -> int:
+    m = re.findall(r"\]: (\d+)/\d+ Imu messages", replay.out)
+    return int(m[-1]) if m else 0
+
+
+def wait_connected(node, timeout_s: float = 60.0) -> None:
+    """Until the integrator and the summary subscribe imu/data_calibrated and the calibration
+    imu/data_raw (else the first messages of the bag can miss a late subscriber: volatile QoS)."""
+    deadline = time.monotonic() + timeout_s
+    while not (node.count_subscribers("imu/data_calibrated") >= 2 and node.count_subscribers("imu/data_raw") >= 1):
+        if time.monotonic() > deadline:
+            raise RuntimeError("the nodes did not connect")
+        time.sleep(0.05)
+
+
+def run_once(victim: str, rate: float, bag: Path, kill_after: int, ref: dict, env: dict, node) -> dict:
+    procs = {n: start(n, env) for n in ("summary", "integrator", "calibration")}
+    wait_connected(node)
+    replay = Proc("replay", [f"bag:={bag}", f"rate:={rate}", "wait_for_subscribers:=1", "progress_period:=0.1"],
+                  env)
+    try:
+        deadline = time.monotonic() + 120
+        while published(replay) < kill_after and time.monotonic() < deadline and replay.p.poll() is None:
+            replay.t.join(timeout=0.05)
+        at = published(replay)
+        t_kill = time.monotonic()
+        procs[victim].p.kill()
+        procs[victim].p.wait(timeout=30)
+        old = procs[victim]
+        procs[victim] = start(victim, env)
+        restart_s = time.monotonic() - t_kill
+        replay_code = replay.p.wait(timeout=300)
+        replay.t.join(timeout=5)
+        resp = {"success": False}
+        want_last = ref["phases"]["rest"][1]
+        for _ in range(60):  # until the summary has the bag's last sample
+            resp = call_summary(env, 30)
+            if resp["success"] and abs(json.loads(resp["message"])["phases"]["rest"][1] - want_last) < 1e-6:
+                break
+        if victim == "integrator":
+            procs["integrator"].wait_for("corrected", 30)
+        codes = {n: p.stop() for n, p in procs.items()}
+    finally:
+        for p in [replay, *procs.values()]:
+            if p.p.poll() is None:
+                p.p.kill()
+    s = json.loads(resp["message"]) if resp["success"] else {}
+    held = [float(x) for p in (replay, old, *procs.values())
+            for x in re.findall(r"stream released after ([0-9.]+) s held", p.out)]
+    new_int = procs["integrator"].out if victim == "integrator" else ""
+    row = {"victim": victim, "rate": rate, "n": ref["samples"], "killed_at": at, "restart_s": restart_s,
+           "samples": s.get("samples"), "replay_exit": replay_code, "codes": codes,
+           "held_s": max(held) if held else 0.0,
+           "gap_s": (s["quality"]["missing_s"] - ref["quality"]["missing_s"]) if s else None,
+           "realigned": ("aligned on" in new_int) if victim == "integrator" else None,
+           "corrected": ("corrected" in new_int) if victim == "integrator" else None}
+    if s:
+        row["d_incl"] = s["final_inclination_deg"] - ref["final_inclination_deg"]
+        row["d_head"] = (s["final_heading_deg"] - ref["final_heading_deg"] + 180) % 360 - 180
+        row["d_tv"] = s["terminal_velocity_mps"] - ref["terminal_velocity_mps"]
+        row["equal"] = s == ref
+        row["gap_warning"] = any("gap(s)" in w and "before the release" in w for w in s["warnings"])
+    return row
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=2)
+    ap.add_argument("--out", default=None)
+    args = ap.parse_args()
+    env = dict(os.environ, PYTHONPATH=str(REPO), ROS_DOMAIN_ID=str(random.randint(150, 230)),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
+    tmp = Path(tempfile.mkdtemp(prefix="bench_faults_"))
+    bags = {h: make_bag(tmp / f"drop_{int(h)}", h, seed=21) for h in {s[2] for s in SCENARIOS}}
+    refs = {h: cli_summary(b) for h, b in bags.items()}
+    try:
+        load = os.getloadavg()[0]
+    except OSError:
+        load = float("nan")
+    lines = [f"# bench_faults: Python {platform.python_version()}, {os.cpu_count()} cpu(s) shared, Fast DDS, "
+             f"localhost; load average {load:.1f} at start",
+             f"# command: .venv/bin/python benchmarks/bench_faults.py --runs {args.runs}",
+             "# SIGKILL of the victim once the replay has published N messages, then restarted; summary vs the CLI",
+             "",
+             "victim       rate  msgs  killed@ restart_s | summary  lost  gap_s  held_s  replay | realigned corrected"
+             " | d_incl  d_head   d_tv  equal gap_warning"]
+    ok = True
+    os.environ.update(ROS_DOMAIN_ID=env["ROS_DOMAIN_ID"], ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    import rclpy
+    from rclpy.node import Node
+
+    rclpy.init()
+    node = Node("bench_faults_graph")
+    for victim, rate, hang, kill_after in SCENARIOS:
+        for _ in range(args.runs):
+            r = run_once(victim, rate, bags[hang], kill_after, refs[hang], env, node)
+            lost = None if r["samples"] is None else r["n"] - r["samples"]
+            gap = "-" if r["gap_s"] is None else f"{r['gap_s']:.2f}"
+            line = (f"{victim:11s} {rate:5.1f} {r['n']:5d} {r['killed_at']:8d} {r['restart_s']:9.1f} | "
+                    f"{r['samples']!s:>7} {lost!s:>5} {gap:>6} {r['held_s']:7.1f} {r['replay_exit']:7d} | "
+                    f"{r['realigned']!s:>9} {r['corrected']!s:>9} | ")
+            if "d_incl" in r:
+                line += (f"{r['d_incl']:+6.3f} {r['d_head']:+7.3f} {r['d_tv']:+6.3f} {r['equal']!s:>6} "
+                         f"{r['gap_warning']!s:>11}")
+            lines.append(line)
+            print(line, flush=True)
+            ok &= r["replay_exit"] == 0 and all(c == 0 for c in r["codes"].values()) and r["samples"] is not None
+    node.destroy_node()
+    rclpy.try_shutdown()
+    text = "\n".join(lines) + "\n"
+    print(text)
+    if args.out:
+        Path(args.out).write_text(text)
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
