@@ -3,10 +3,10 @@
 Generates a drop recording padded to ``--minutes`` of hang at ``--rate`` Hz (default 60 min at
 200 Hz = 720,000 Imu messages): core.simulate's ``mems`` drop whose hang lasts all but the last
 ~40 s, written block by block with bagio.BagWriter.  Then runs, each in a fresh subprocess,
-``subsea-imu info BAG --json`` (streams the bag in blocks) and ``subsea-imu summary BAG --json``
-(reads the Imu topic into memory: 6 float64 per sample + the stamp), and reports wall time and
-the child's peak resident set size (``ru_maxrss`` from ``os.wait4``).  The same for the shorter
-lengths in ``--also`` shows how memory scales with length.
+``subsea-imu info BAG --json`` and ``subsea-imu summary BAG --json`` (both stream the bag in
+blocks; the summary keeps a bounded launch window, core.launch_window), and reports wall time and
+the child's peak resident set size (``ru_maxrss``).  The same for the shorter lengths in
+``--also`` shows how memory scales with length (it should not).
 
     .venv/bin/python benchmarks/bench_endurance.py [--minutes 60] [--rate 200] [--also 1,10] [--out FILE]
 """
@@ -103,7 +103,8 @@ def main() -> int:
         f"# bench_endurance: {platform.python_version()} on {platform.machine()}, {os.cpu_count()} cpu(s) shared",
         f"# command: .venv/bin/python benchmarks/bench_endurance.py --minutes {args.minutes:g} --rate {args.rate:g} "
         f"--also {args.also}",
-        "# peak RSS = ru_maxrss of the CLI child process; info streams blocks, summary holds the Imu topic in memory",
+        "# peak RSS = ru_maxrss of the CLI child process; info and summary both stream the bag in blocks "
+        "(summary: bounded launch window, core.launch_window)",
         "",
         f"{'minutes':>7} {'messages':>9} {'bag MB':>7} | {'info s':>7} {'info MB':>8} {'ok':>3} | "
         f"{'summary s':>9} {'summary MB':>10} {'incl':>6} {'TV m/s':>7} {'true TV':>7}",

@@ -244,7 +244,8 @@ SUMMARY = (
     Spec("publish_result", True, "also publish the summary JSON once on launch_summary/result "
          "(std_msgs/String, transient-local) when complete, again if it changes", read_only=True),
     Spec("result_period", 1.0, "seconds between checks for a complete launch (for the topic)", lo=0.05),
-    Spec("buffer_max_samples", 2_000_000, "samples kept for the summary", read_only=True, lo=1000),
+    Spec("buffer_max_samples", 2_000_000, "cap on the summary's launch window (it holds ~200 s of samples "
+         "whatever the stream's length); beyond it the summary is refused", read_only=True, lo=1000),
     Spec("calibrated_upstream", False, "the input was calibrated upstream with a calibration file (sets "
          "the JSON's 'calibrated' field)", read_only=True),
 )

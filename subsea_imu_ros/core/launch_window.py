@@ -28,9 +28,13 @@ What is kept (the *window*), as a state machine driven by the data:
   samples reach ``rest_context_s`` past the impact (or the segmenter's answer can no longer change:
   no impact within ``max_fall_s``, no rest within ``rest_context_s``) -- at most ``hang_keep_s +
   max_fall_s + rest_keep_s`` of samples;
-* **done** -- the launch (the first complete one, as :func:`~.segments.segment_launch` picks it on
-  the whole record) is in the window: later samples are counted (quality, ``samples``) and
-  discarded.
+* **done** -- the launch (the first release preceded by a hang, as
+  :func:`~.segments.segment_launch` picks it on the whole record) and everything its summary reads
+  is in the window, or the segmenter's refusal can no longer change: later samples are counted
+  (quality, ``samples``) and discarded.
+
+Every state change only decides what is kept, never what is computed: :meth:`summary` runs the
+same functions on the window, so when and in what blocks the samples arrive does not matter.
 
 ``retained`` is the number of samples held; ``max_retained`` the largest it has been.  A hard cap
 (``max_samples``) refuses the summary rather than silently dropping the launch if it is exceeded.
