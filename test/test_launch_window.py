@@ -191,3 +191,21 @@ def test_incomplete_and_non_launch_records_give_the_same_error_streamed():
     static = imu[:1500]  # hang only
     with pytest.raises(SegmentationError, match="no release found"):
         _stream(static, 200).summary()
+
+
+def test_the_streamed_median_interval_is_exact_for_jitter_gaps_and_a_rate_change():
+    from subsea_imu_ros.core.quality import _IntervalCounts
+
+    rng = np.random.default_rng(0)
+    for trial, sigma in enumerate((0.0, 20e3, 300e3, 20e3, 20e3)):
+        n = int(rng.integers(50_001, 200_000)) - trial % 2  # odd and even counts
+        d = (5_000_000 + rng.normal(0, sigma, n)).astype(np.int64)
+        if trial == 3:
+            d[n // 2:] *= 2  # 200 -> 100 Hz: half the intervals outside the dense range
+        d[rng.integers(0, n, 20)] = rng.integers(1, 10**10, 20)  # gaps
+        ic, i = _IntervalCounts(), 0
+        while i < n:
+            k = int(rng.integers(1, 40_000))
+            ic.add(d[i:i + k])
+            i += k
+            assert ic.median() == float(np.median(d[:i]))

@@ -572,16 +572,84 @@ class _Extreme:
         self.runs.feed(self.sign * x == self.value, t)
 
 
+class _IntervalCounts:
+    """Exact median of integer intervals (ns) fed in batches, in memory that does not grow with
+    their number: a dense count per ns within +-2^17 ns (131 us) of the first batch's median (2 MB,
+    allocated once: a jittered stream's intervals fall there however many there are) and sorted
+    distinct values with counts for the few outside (gaps, a rate change)."""
+
+    HALF = 1 << 17
+
+    def __init__(self) -> None:
+        self._base: int | None = None
+        self._dense: np.ndarray | None = None
+        self._vals = np.zeros(0, np.int64)
+        self._cnts = np.zeros(0, np.int64)
+        self._stage: list[np.ndarray] = []
+        self._staged = 0
+
+    def add(self, dt: np.ndarray) -> None:
+        self._stage.append(np.asarray(dt, np.int64))
+        self._staged += dt.size
+        if self._staged >= 65536:
+            self._merge()
+
+    def _merge(self) -> None:
+        if not self._stage:
+            return
+        d = np.concatenate(self._stage)
+        self._stage, self._staged = [], 0
+        if self._base is None:
+            self._base = int(np.median(d)) - self.HALF
+            self._dense = np.zeros(2 * self.HALF, np.int64)
+        off = d - self._base
+        inside = (off >= 0) & (off < 2 * self.HALF)
+        if inside.any():
+            self._dense += np.bincount(off[inside], minlength=2 * self.HALF)
+        out = d[~inside]
+        if out.size:
+            vals = np.concatenate([self._vals, out])
+            cnts = np.concatenate([self._cnts, np.ones(out.size, np.int64)])
+            u, inv = np.unique(vals, return_inverse=True)
+            c = np.bincount(inv, weights=cnts, minlength=u.size).astype(np.int64)
+            self._vals, self._cnts = u, c
+
+    def _kth(self, p: int, split: int, n_below: int, dense_cum) -> float:
+        if p < n_below:
+            return float(self._vals[int(np.searchsorted(np.cumsum(self._cnts[:split]), p, side="right"))])
+        p -= n_below
+        if dense_cum is not None and p < int(dense_cum[-1]):
+            return float(self._base + int(np.searchsorted(dense_cum, p, side="right")))
+        p -= 0 if dense_cum is None else int(dense_cum[-1])
+        return float(self._vals[split + int(np.searchsorted(np.cumsum(self._cnts[split:]), p, side="right"))])
+
+    def median(self) -> float | None:
+        """``float(np.median(all intervals))`` (None before the first)."""
+        self._merge()
+        if self._base is None:
+            return None
+        split = int(np.searchsorted(self._vals, self._base))
+        n_below = int(self._cnts[:split].sum())
+        dense_cum = np.cumsum(self._dense)
+        total = n_below + int(dense_cum[-1]) + int(self._cnts[split:].sum())
+        if total == 0:
+            return None
+        if total % 2:
+            return self._kth(total // 2, split, n_below, dense_cum)
+        return (self._kth(total // 2 - 1, split, n_below, dense_cum) + self._kth(total // 2, split, n_below,
+                                                                                   dense_cum)) / 2.0
+
+
 class QualityAccumulator:
     """:func:`check_samples` / :func:`clean_samples` for a record fed in blocks of any size.
 
     ``update(block) -> usable samples of the block`` (what :func:`clean_samples` keeps of the
     whole record, in order) and ``report() -> QualityReport`` at any time, equal to
     ``check_samples`` of everything fed so far (same counts, gaps, rate changes and saturation
-    runs; ``report`` does not change the state).  Memory is bounded by the record's *distinct*
-    stamp intervals (for the exact median; a few per regular stream, up to the jitter's range in
-    ns for a jittered one), the current and previous :data:`BLOCK` of intervals, and the events
-    found (gaps, rate changes, saturation runs), not by the number of samples.
+    runs; ``report`` does not change the state).  Memory does not grow with the number of samples:
+    a fixed 2 MB of interval counts for the exact median (:class:`_IntervalCounts`), the current
+    and previous :data:`BLOCK` of intervals, and the events found (gaps, rate changes, saturation
+    runs).
     """
 
     def __init__(self, *, gap_factor: float = GAP_FACTOR, accel_limit_mps2: float | None = None,
@@ -604,10 +672,7 @@ class QualityAccumulator:
         self._last_raw_t: int | None = None
         self._max_t: int | None = None  # latest usable stamp (= running maximum of finite stamps)
         # intervals of the usable samples: exact median from the distinct values and their counts
-        self._dt_vals = np.zeros(0, np.int64)
-        self._dt_cnts = np.zeros(0, np.int64)
-        self._dt_stage: list[np.ndarray] = []
-        self._dt_staged = 0
+        self._dt = _IntervalCounts()
         # BLOCK-interval blocks: (dts, start stamps, median) of the full block not yet evaluated,
         # the partial block being filled, the median of the block before the pending one
         self._pending: tuple[np.ndarray, np.ndarray, float] | None = None
@@ -666,10 +731,7 @@ class QualityAccumulator:
     def _intervals(self, dt: np.ndarray, t0: np.ndarray) -> None:
         if dt.size == 0:
             return
-        self._dt_stage.append(dt.astype(np.int64))
-        self._dt_staged += dt.size
-        if self._dt_staged >= 65536:
-            self._merge_dt()
+        self._dt.add(dt)
         dts = np.concatenate([self._part_dt, dt])
         t0s = np.concatenate([self._part_t0, t0])
         k = 0
@@ -731,28 +793,10 @@ class QualityAccumulator:
                 for tr in trackers:
                     tr.feed(x, t)
 
-    def _merge_dt(self) -> None:
-        if not self._dt_stage:
-            return
-        vals = np.concatenate([self._dt_vals, *self._dt_stage])
-        cnts = np.concatenate([self._dt_cnts, *[np.ones(s.size, np.int64) for s in self._dt_stage]])
-        u, inv = np.unique(vals, return_inverse=True)
-        self._dt_vals, self._dt_cnts = u, np.bincount(inv, weights=cnts, minlength=u.size).astype(np.int64)
-        self._dt_stage, self._dt_staged = [], 0
-
     # -- results ----------------------------------------------------------------------------------
     def median_interval_ns(self) -> float | None:
         """``float(np.median(dt))`` of the usable samples' intervals (None with fewer than two)."""
-        self._merge_dt()
-        total = int(self._dt_cnts.sum())
-        if total == 0:
-            return None
-        cum = np.cumsum(self._dt_cnts)
-        if total % 2:
-            return float(self._dt_vals[int(np.searchsorted(cum, total // 2, side="right"))])
-        a = float(self._dt_vals[int(np.searchsorted(cum, total // 2 - 1, side="right"))])
-        b = float(self._dt_vals[int(np.searchsorted(cum, total // 2, side="right"))])
-        return (a + b) / 2.0
+        return self._dt.median()
 
     def sample_rate_hz(self) -> float:
         """``ImuSamples.sample_rate_hz()`` of the usable samples fed so far."""
