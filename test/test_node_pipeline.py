@@ -56,7 +56,10 @@ def test_pipeline_executable_serves_a_separate_client_and_exits_0(colcon_install
     proc = _start(colcon_install, ros_env, "pipeline", f"bag:={drop_bag}", "rate:=0.0", f"initial_azimuth_deg:={AZ}")
     try:
         lines = _wait_for_line(proc, "launch complete", 60)
-        client = subprocess.run([sys.executable, "-m", "subsea_imu_ros.mission_client", "--timeout", "30"],
+        # "launch complete" can come before the rate-0 replay has sent the rest of the bag (the summary
+        # node's bounded window answers quickly): wait for the whole bag before comparing with the CLI
+        client = subprocess.run([sys.executable, "-m", "subsea_imu_ros.mission_client", "--timeout", "30",
+                                 "--min-samples", str(len(read_imu(drop_bag)))],
                                 env=ros_env, capture_output=True, text=True, timeout=60)
         assert client.returncode == 0, client.stderr
         doc = validate_launch_summary(client.stdout.strip())
