@@ -102,6 +102,23 @@ def main() -> int:
         last = np.degrees(np.linalg.norm(d["gyr"][i_m - h // 2:i_m] - b2, axis=1)).mean()
         quiet = np.degrees(np.linalg.norm(d["gyr"][i_m - int(round(1.5 * fs)):i_m - h] - b2, axis=1)).mean()
         print(f"\nmean |gyro - bias| in the last 0.05 s before the movement flag: {last:.2f} deg/s (1.5-0.1 s before: {quiet:.2f})")
+        # Earth rate: the first-rest bias absorbs it as if body-fixed.  Compensating it needs the
+        # latitude (Berlin, 52.5 N assumed) and true north, which the mocap frame does not give,
+        # so four guesses of north's heading in the nav frame bound its effect.
+        lat = np.radians(52.5)
+        res = []
+        for psi in (0, 90, 180, 270):
+            ps = np.radians(psi)
+            w_n = 7.292115e-5 * np.array([np.cos(lat) * np.sin(ps), np.cos(lat) * np.cos(ps), np.sin(lat)])
+            qq = q
+            for _ in range(2):  # body-frame Earth rate from the strapdown attitude itself
+                w_b = Q.rotate(Q.conjugate(qq), np.broadcast_to(w_n, qq.shape[:-1] + (3,)))
+                g = d["gyr"].copy()
+                g[i_m:] -= w_b - Q.rotate(Q.conjugate(qq[0]), w_n)  # bias keeps the start's Earth rate
+                qq, r2, _ = _plain(d, gyr=g)
+            e2 = np.degrees(Q.angle_between(qq, r2))
+            res.append(f"north at {psi} deg: " + " / ".join(f"{_at(e2, fs, T):.2f}" for T in TIMES[1:]))
+        print("\nEarth rate compensated (10 / 30 / 60 s): " + "; ".join(res))
         print(f"\nmocap-fitted gyro matrix M - I (x1e-3): {np.round((M.T - np.eye(3)) * 1e3, 1).tolist()}; "
               f"max |gyro| {np.abs(d['gyr']).max():.1f} rad/s")
     return 0
