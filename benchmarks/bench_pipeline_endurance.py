@@ -136,9 +136,10 @@ def main() -> int:
         replay_s = time.perf_counter() - t1
         replay_rss = replay.peak_rss_mb()
         replay_code = replay.stop()
-        # the integrator re-integrates the whole record once complete; the summary computes on request
+        # the integrator re-integrates its launch window once complete (again while samples arrive):
+        # wait for the correction that has seen every message; the summary computes on request
         if ok_replay and replay_code == 0:
-            procs["integrator"].wait_for("corrected", 600)
+            procs["integrator"].wait_for(f"with in-run biases ({n} samples)", 600)
         t2 = time.perf_counter()
         resp = call_summary(env, 900)
         summary_s = time.perf_counter() - t2

@@ -218,13 +218,16 @@ INTEGRATOR = (
     Spec("child_frame_id", "base_link", "body frame of the published odometry", read_only=True),
     Spec("path_decimation", 10, "keep every n-th state in strapdown/path", lo=1, hi=100000),
     Spec("path_period", 1.0, "seconds (wall) between strapdown/path publications", lo=0.01),
+    Spec("path_max_poses", 10_000, "strapdown/path holds the most recent this many poses (older ones are "
+         "dropped: bounded memory and message)", lo=2, hi=10_000_000),
     Spec("odometry_decimation", 1, "publish every n-th state on strapdown/odometry", lo=1, hi=100000),
     Spec("gap_factor", 3.0, "a stamp step larger than this many nominal periods is reported as a gap",
          read_only=True, lo=1.1),
-    Spec("correct_after_rest", True, "after the rest following impact, re-integrate the buffered "
-         "launch with the in-run biases and republish (strapdown/corrected/*)", read_only=True),
-    Spec("buffer_max_samples", 2_000_000, "samples kept for the corrected re-integration", read_only=True,
-         lo=1000),
+    Spec("correct_after_rest", True, "after the rest following impact, re-integrate the launch window "
+         "with the in-run biases and republish (strapdown/corrected/*)", read_only=True),
+    Spec("buffer_max_samples", 2_000_000, "cap of the launch window kept for the corrected re-integration "
+         "(it holds the last 90 s of the hang, the fall and 90 s after the impact; beyond the cap no correction)",
+         read_only=True, lo=1000),
     Spec("align_window", 2.0, "seconds at rest needed to level before integrating", read_only=True,
          lo=1.0, hi=60.0),
     Spec("flush_period", 0.005, "seconds (wall) between integration of the samples received", read_only=True,
@@ -308,6 +311,7 @@ class IntegratorConfig:
     child_frame_id: str
     path_decimation: int
     path_period: float
+    path_max_poses: int
     odometry_decimation: int
     gap_factor: float
     correct_after_rest: bool

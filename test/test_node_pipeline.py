@@ -41,7 +41,7 @@ def test_pipeline_in_process_loses_nothing(drop_bag):
         n = len(read_imu(drop_bag))
         assert spin_until(ex, lambda: rp.finished.is_set() and integ._finished and summ.received >= n, 60)
         assert rp.published == cal.published == integ.received == summ.received == n
-        assert len(integ.trajectory) == n - integ.align_index
+        assert integ.emitted == n - integ.align_index
         ok, text = summ.compute()
         assert ok and json.loads(text) == json.loads(cli_json(drop_bag))
         assert not rp._exit.requested  # the pipeline keeps serving after the bag

@@ -125,7 +125,7 @@ def test_one_process_pipeline_at_rate0_integrates_every_message_of_a_long_bag(lo
                    or rp._exit.requested, 120)
         assert not rp._exit.requested, f"replay stopped, exit {rp._exit.code}"
         assert rp.published == cal.published == integ.received == summ.received == n
-        assert len(integ.trajectory) == n - integ.align_index
+        assert integ.emitted == n - integ.align_index
     finally:
         ctx.close()
 

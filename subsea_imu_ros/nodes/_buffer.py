@@ -1,4 +1,4 @@
-"""A growing in-memory record of IMU samples for the nodes that need the whole launch."""
+"""The integrator's bounded record of recent IMU samples, addressed by global sample index."""
 
 from __future__ import annotations
 
@@ -10,35 +10,36 @@ __all__ = ["SampleBuffer"]
 
 
 class SampleBuffer:
-    """Append samples one at a time or in blocks (amortised O(1)); ``samples()`` copies them out.
+    """Append samples one at a time (amortised O(1)); drop the oldest with :meth:`drop_before`.
 
-    ``max_samples`` bounds memory: beyond it the oldest samples are discarded (``discarded``
-    counts them) -- a launch summary needs the hang too, so that is reported by the owner.
+    Indices are *global*: sample ``i`` is the ``i``-th appended since the start (or
+    :meth:`clear`), whatever has been dropped.  ``total`` is the number appended, ``start`` the
+    index of the oldest one held, ``len()`` the number held (``total - start``).  The owner
+    decides what it still needs; nothing is dropped behind its back.
     """
 
-    def __init__(self, max_samples: int = 2_000_000, frame_id: str = "imu_link") -> None:
-        self.max_samples = int(max_samples)
+    def __init__(self, frame_id: str = "imu_link") -> None:
         self.frame_id = frame_id
         self._t = np.zeros(1024, np.int64)
         self._w = np.zeros((1024, 3))
         self._f = np.zeros((1024, 3))
-        self._n = 0
-        self.discarded = 0
+        self._n = 0  # held
+        self.start = 0  # global index of _t[0]
 
     def __len__(self) -> int:
         return self._n
 
+    @property
+    def total(self) -> int:
+        return self.start + self._n
+
+    @property
+    def capacity(self) -> int:
+        """Samples the arrays can hold now (they grow to the most ever held, rounded up)."""
+        return self._t.shape[0]
+
     def _room(self, k: int) -> None:
         need = self._n + k
-        if need > self.max_samples:
-            drop = need - self.max_samples
-            keep = self._n - drop
-            self._t[:keep] = self._t[drop:self._n]
-            self._w[:keep] = self._w[drop:self._n]
-            self._f[:keep] = self._f[drop:self._n]
-            self._n = keep
-            self.discarded += drop
-            need = self._n + k
         if need > self._t.shape[0]:
             cap = max(need, 2 * self._t.shape[0])
             for name, shape in (("_t", (cap,)), ("_w", (cap, 3)), ("_f", (cap, 3))):
@@ -54,23 +55,36 @@ class SampleBuffer:
         self._f[self._n] = f_b
         self._n += 1
 
-    def extend(self, block: ImuSamples) -> None:
-        k = len(block)
-        self._room(k)
-        self._t[self._n:self._n + k] = block.t_ns
-        self._w[self._n:self._n + k] = block.omega_b
-        self._f[self._n:self._n + k] = block.f_b
-        self._n += k
+    def drop_before(self, index: int) -> None:
+        """Forget the samples with global index < ``index`` (the held ones move to the front)."""
+        k = min(int(index) - self.start, self._n)
+        if k <= 0:
+            return
+        keep = self._n - k
+        self._t[:keep] = self._t[k:self._n]
+        self._w[:keep] = self._w[k:self._n]
+        self._f[:keep] = self._f[k:self._n]
+        self._n = keep
+        self.start += k
+
+    def index_at_or_after(self, t_ns: int) -> int:
+        """Global index of the first held sample stamped at or after ``t_ns``."""
+        return self.start + int(np.searchsorted(self._t[:self._n], t_ns))
 
     @property
     def last_t_ns(self) -> int | None:
         return int(self._t[self._n - 1]) if self._n else None
 
-    def samples(self, start: int = 0, stop: int | None = None) -> ImuSamples:
-        stop = self._n if stop is None else min(stop, self._n)
-        return ImuSamples(self._t[start:stop].copy(), self._w[start:stop].copy(), self._f[start:stop].copy(),
-                          frame_id=self.frame_id)
+    def omega(self, index: np.ndarray) -> np.ndarray:
+        """Angular rates at global indices (clipped to the held samples)."""
+        return self._w[np.clip(np.asarray(index) - self.start, 0, max(self._n - 1, 0))]
+
+    def samples(self, start: int | None = None, stop: int | None = None) -> ImuSamples:
+        """The held samples with global index in [start, stop) (a copy); default: all held."""
+        a = 0 if start is None else max(int(start) - self.start, 0)
+        b = self._n if stop is None else min(max(int(stop) - self.start, 0), self._n)
+        return ImuSamples(self._t[a:b].copy(), self._w[a:b].copy(), self._f[a:b].copy(), frame_id=self.frame_id)
 
     def clear(self) -> None:
         self._n = 0
-        self.discarded = 0
+        self.start = 0

@@ -12,15 +12,26 @@ header stamps) by :class:`~subsea_imu_ros.core.strapdown.Strapdown`, in small bl
   (:mod:`subsea_imu_ros.core.error_growth`); the strapdown emits states 3 samples late (its cubic
   needs the next samples), and when the stream stops for ``idle_finish`` s the last ones are flushed;
 * ``strapdown/path`` (nav_msgs/Path, transient-local): every ``path_decimation``-th state, every
-  ``path_period`` s.
+  ``path_period`` s -- the most recent ``path_max_poses`` of them (older poses are dropped, so
+  the message and the memory stay bounded however long the record; a ``~/reset`` empties it).
 
-Live, only the biases known so far are removed (the calibration file upstream).  Once the launch is
-complete -- the core's segmentation finds hang, release, impact and the rest after it -- the buffered
-record is re-integrated exactly as the batch core does it (in-run biases from the rest windows,
-``core.summary.algorithm_two``), and the result is published as the **corrected** solution:
-``strapdown/corrected/path`` (transient-local) and ``strapdown/corrected/odometry`` (the final
-state; ``header.frame_id`` as above), with a log line.  It is redone while more rest data arrives,
-so the last one equals the batch result on the whole record.
+Live, only the biases known so far are removed (the calibration file upstream).  Every usable sample
+also goes into the core's streaming launch window (:class:`~subsea_imu_ros.core.launch_window.LaunchWindow`,
+as the summary node: the last 90 s of the hang, the fall and 90 s after the impact; counts and the
+median interval of everything).  Once the launch is complete -- the core's segmentation finds hang,
+release, impact and the rest after it -- that window is re-integrated exactly as the batch core does
+it (:func:`corrected_batch`: segmentation with the whole record's median rate, in-run biases from
+the rest windows with its median interval, ``core.summary.algorithm_two``), and the result is
+published as the **corrected** solution: ``strapdown/corrected/path`` (transient-local, every
+``path_decimation``-th state of the window) and ``strapdown/corrected/odometry`` (the window's last
+state; ``header.frame_id`` as above), with a log line.  It is redone while the window grows (more
+rest data, up to 90 s after the impact), so the last one is the batch core's result on the launch
+the summary reports; later samples are counted and discarded.
+
+Memory is bounded whatever the record's length: the launch window (its ``max_samples`` is
+``buffer_max_samples``; beyond it the correction is refused with a warning, never computed on an
+incomplete launch), the live samples not yet integrated (plus the ``align_window`` before the
+alignment), the last block of states (``last_states``) and the live path (``path_max_poses``).
 
 Sample faults are handled by the core's :class:`~subsea_imu_ros.core.quality.SampleFilter`, the
 streaming form of the ``clean_samples`` the launch summary uses: NaN/Inf samples and stamps that
@@ -42,6 +53,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from collections import deque
 
 import numpy as np
 from rclpy.node import Node
@@ -54,6 +66,7 @@ from ..core.angles import heading_deg, inclination_deg, tilt_azimuth_deg
 from ..core.error_growth import ErrorGrowth
 from ..core.errors import DataError, SegmentationError, SubseaImuError
 from ..core.frames import C_ENU_NED, NS_PER_S
+from ..core.launch_window import DONE, WATCH, LaunchWindow
 from ..core.quality import SampleFilter
 from ..core.rest import detect_rest_windows
 from ..core.strapdown import Strapdown, Trajectory, align
@@ -67,17 +80,23 @@ __all__ = ["IntegratorNode", "main", "corrected_batch"]
 _Q_NED_ENU = Q.from_matrix(C_ENU_NED)
 
 
-def corrected_batch(imu: ImuSamples, *, initial_azimuth_deg: float, gravity_mps2: float, nav_frame: str):
-    """The batch core's corrected Algorithm II on a whole record: (segments, biases, StrapdownResult).
+def corrected_batch(imu: ImuSamples, *, initial_azimuth_deg: float, gravity_mps2: float, nav_frame: str,
+                    rate_hz: float | None = None, interval_s: float | None = None, segment_kw: dict | None = None):
+    """The batch core's corrected Algorithm II: (segments, biases, StrapdownResult).
 
+    On a whole record with the defaults; on a :class:`~subsea_imu_ros.core.launch_window.LaunchWindow`
+    window with the whole record's median ``rate_hz`` and ``interval_s`` and the window's
+    ``segment_kw``, as :func:`~subsea_imu_ros.core.summary.summary_from_clean` does (the same
+    segments and in-run biases as on the whole record).  Integrated to the last sample of ``imu``.
     Raises SegmentationError while the launch is incomplete.
     """
     from ..core.inrun_bias import estimate_inrun_biases
     from ..core.segments import segment_launch
     from ..core.summary import algorithm_two
 
-    seg = segment_launch(imu, gravity_mps2=gravity_mps2)
-    biases = estimate_inrun_biases(imu, rest_window=seg.rest, hang_window=seg.hang, gravity_mps2=gravity_mps2)
+    seg = segment_launch(imu, gravity_mps2=gravity_mps2, rate_hz=rate_hz, **(segment_kw or {}))
+    biases = estimate_inrun_biases(imu, rest_window=seg.rest, hang_window=seg.hang, gravity_mps2=gravity_mps2,
+                                   interval_s=interval_s)
     sd = algorithm_two(imu, seg, biases, initial_azimuth_deg=initial_azimuth_deg, gravity_mps2=gravity_mps2,
                        nav_frame=nav_frame)
     return seg, biases, sd
@@ -111,38 +130,60 @@ class IntegratorNode(Node):
 
     # -- state ----------------------------------------------------------------------------------
     def _reset_state(self) -> None:
-        self.buffer = SampleBuffer(self.cfg.buffer_max_samples)
+        self.buffer = SampleBuffer()  # live samples not yet integrated (global indices)
+        self.launch = LaunchWindow(gravity_mps2=self.cfg.gravity_mps2, max_samples=self.cfg.buffer_max_samples)
         self._pending: list[tuple[int, tuple, tuple]] = []
         self.filter = SampleFilter(gap_factor=self.cfg.gap_factor)
         self._last_rx = time.monotonic()
         self.sd: Strapdown | None = None
         self.q0_nb: np.ndarray | None = None
-        self.align_index: int | None = None  # buffer index where the strapdown starts
+        self.align_index: int | None = None  # (global) sample index where the strapdown starts
         self._align_tried_at_ns: int | None = None
         self._fed = 0  # buffer samples fed to the strapdown (from align_index)
         self._emitted = 0  # states emitted
         self._finished = False
-        self.trajectory_parts: list[Trajectory] = []
-        self._path_t: list[int] = []
-        self._path_p: list[np.ndarray] = []
-        self._path_q: list[np.ndarray] = []
+        self.last_states: Trajectory | None = None  # the latest block of live states (ENU)
+        n = self.cfg.path_max_poses
+        self._path_t: deque = deque(maxlen=n)
+        self._path_p: deque = deque(maxlen=n)
+        self._path_q: deque = deque(maxlen=n)
         self._path_dirty = False
         self.errors = ErrorGrowth(self.cfg.gravity_mps2)
         self._var_w = np.zeros(3)
         self._var_f = np.zeros(3)
         self.received = 0
         self.corrected = None  # (segments, biases, StrapdownResult) of the latest correction
-        self.corrected_samples = 0
-        self._corr_tried_n = 0
+        self.corrected_samples = 0  # usable samples seen when it was (re)computed
+        self._corr_key = None
         self._corr_next = 0.0
 
     def _apply_params(self, changes: dict) -> None:
-        for key in ("path_decimation", "odometry_decimation"):
+        for key in ("path_decimation", "odometry_decimation", "path_max_poses"):
             if key in changes:
                 self.cfg = P.IntegratorConfig(**{**self.cfg.__dict__, key: changes[key]})
+        if "path_max_poses" in changes:  # keep the most recent ones
+            n = self.cfg.path_max_poses
+            self._path_t, self._path_p, self._path_q = (deque(d, maxlen=n) for d in
+                                                        (self._path_t, self._path_p, self._path_q))
+            self._path_dirty = True
+
+    @property
+    def accepted(self) -> int:
+        """Usable samples received (since start or ``~/reset``)."""
+        return self.buffer.total
+
+    @property
+    def emitted(self) -> int:
+        """Live states emitted (one per usable sample from ``align_index`` on)."""
+        return self._emitted
+
+    @property
+    def path_poses(self) -> int:
+        """Poses held for ``strapdown/path`` (at most ``path_max_poses``)."""
+        return len(self._path_t)
 
     def _srv_reset(self, _req, resp):
-        n = len(self.buffer)
+        n = self.accepted
         self._reset_state()
         self.path_pub.publish(path_msg([], np.zeros((0, 3)), np.zeros((0, 4)), self.cfg.odom_frame))
         resp.success = True
@@ -198,24 +239,23 @@ class IntegratorNode(Node):
         cw, cf = msg.angular_velocity_covariance, msg.linear_acceleration_covariance
         self._var_w = np.array((cw[0], cw[4], cw[8]))
         self._var_f = np.array((cf[0], cf[4], cf[8]))
-        if self.buffer.frame_id != msg.header.frame_id and len(self.buffer) == 0:
-            self.buffer.frame_id = msg.header.frame_id
+        if self.buffer.total == 0:
+            self.buffer.frame_id = self.launch.frame_id = msg.header.frame_id
         self.buffer.append(t, w, f)
-        if len(self.buffer) - (self.align_index or 0) - self._fed >= self.cfg.max_block:
+        self.launch.append(t, w, f)
+        if self.buffer.total - (self.align_index or 0) - self._fed >= self.cfg.max_block:
             self._flush()
 
     # -- alignment and integration --------------------------------------------------------------
     def _try_align(self) -> None:
-        n = len(self.buffer)
         t_last = self.buffer.last_t_ns
-        if n < 10 or t_last is None:
+        if self.buffer.total < 10 or t_last is None:
             return
         if self._align_tried_at_ns is not None and t_last - self._align_tried_at_ns < 0.25 * NS_PER_S:
             return
         self._align_tried_at_ns = t_last
         # the latest align_window seconds (plus a window's margin)
-        t_all = self.buffer._t[:n]
-        i0 = int(np.searchsorted(t_all, t_last - int((self.cfg.align_window + 0.5) * NS_PER_S)))
+        i0 = self.buffer.index_at_or_after(t_last - self._align_span_ns())
         recent = self.buffer.samples(i0)
         if (recent.t_ns[-1] - recent.t_ns[0]) < self.cfg.align_window * NS_PER_S:
             return
@@ -241,13 +281,20 @@ class IntegratorNode(Node):
             f"{float(inclination_deg(q0)):.2f} deg, heading {float(heading_deg(q0)):.1f} deg"
         )
 
+    def _align_span_ns(self) -> int:
+        return int((self.cfg.align_window + 0.5) * NS_PER_S)
+
     def _flush(self) -> None:
         if self.sd is None:
             self._try_align()
             if self.sd is None:
+                # only the latest align_window (+ margin) can still be aligned on: forget the rest
+                t_last = self.buffer.last_t_ns
+                if t_last is not None:
+                    self.buffer.drop_before(self.buffer.index_at_or_after(t_last - self._align_span_ns()))
                 return
         start = self.align_index + self._fed
-        n = len(self.buffer)
+        n = self.buffer.total
         if n > start:
             if self._finished:  # data again after an idle flush: continue from the last state
                 st = self.sd.state
@@ -266,20 +313,22 @@ class IntegratorNode(Node):
         elif not self._finished and self._fed and time.monotonic() - self._last_rx > self.cfg.idle_finish:
             self._finished = True
             self._emit(self.sd.finish())
+        # integrated samples are needed only for the rates of the states still to be emitted
+        self.buffer.drop_before(self.align_index + min(self._emitted, self._fed))
 
     def _emit(self, states: Trajectory) -> None:
         k = len(states)
         if k == 0:
             return
-        self.trajectory_parts.append(states)
         t = states.t_ns
-        prev = self.trajectory_parts[-2].t_ns[-1] if len(self.trajectory_parts) > 1 else t[0]
+        prev = self.last_states.t_ns[-1] if self.last_states is not None else t[0]
+        self.last_states = states
         h = np.diff(np.concatenate([[prev], t])) / NS_PER_S
         self.errors.step(h, np.broadcast_to(self._var_w, (k, 3)), np.broadcast_to(self._var_f, (k, 3)))
         p_n, q_nb = self._to_frame(states.p_n, states.q_nb)
         v_b = states.v_b()
         idx = self.align_index + self._emitted + np.arange(k)
-        omega = self.buffer._w[np.minimum(idx, len(self.buffer) - 1)]
+        omega = self.buffer.omega(idx)
         dec_o, dec_p = self.cfg.odometry_decimation, self.cfg.path_decimation
         g = self._emitted + np.arange(k)
         pub = np.flatnonzero(g % dec_o == 0)
@@ -315,28 +364,40 @@ class IntegratorNode(Node):
         if not self._path_dirty:
             return
         self._path_dirty = False
-        self.path_pub.publish(path_msg(self._path_t, np.array(self._path_p), np.array(self._path_q),
-                                       self.cfg.odom_frame))
-
-    @property
-    def trajectory(self) -> Trajectory:
-        """Every live state emitted so far (ENU)."""
-        return Trajectory.concatenate(self.trajectory_parts)
+        self.path_pub.publish(path_msg(list(self._path_t), np.array(self._path_p).reshape(-1, 3),
+                                       np.array(self._path_q).reshape(-1, 4), self.cfg.odom_frame))
 
     # -- correction after the rest ----------------------------------------------------------------
     def _try_correction(self) -> None:
-        n = len(self.buffer)
-        if not self.cfg.correct_after_rest or n == self._corr_tried_n or n < 100:
+        lw, n = self.launch, self.accepted
+        # WATCH: no sample below the release level in the window, so no release to find yet
+        if not self.cfg.correct_after_rest or n < 100 or lw.state == WATCH:
+            return
+        lw.flush()
+        done = lw.state == DONE
+        # once done, the window no longer changes; the whole record's median interval still can
+        med = lw.quality.median_interval_ns()
+        key = (done, lw.retained if done else lw.samples, med)
+        if key == self._corr_key:
+            if done and self.corrected is not None:
+                self.corrected_samples = n  # later samples did not change it
             return
         now = time.monotonic()
         if now < self._corr_next:
             return
-        self._corr_tried_n = n
-        imu = self.buffer.samples()
+        if lw.overflowed:
+            self._warn("corr", f"the launch window overflowed buffer_max_samples = {lw.max_samples} "
+                       f"({lw.overflowed} oldest samples discarded): no corrected solution", 30.0)
+            return
+        self._corr_key = key
+        imu = lw.window()
         t0 = time.monotonic()
         try:
             result = corrected_batch(imu, initial_azimuth_deg=self.cfg.initial_azimuth_deg,
-                                     gravity_mps2=self.cfg.gravity_mps2, nav_frame=self.cfg.nav_frame)
+                                     gravity_mps2=self.cfg.gravity_mps2, nav_frame=self.cfg.nav_frame,
+                                     rate_hz=lw.quality.sample_rate_hz(),
+                                     interval_s=None if med is None else med / NS_PER_S,
+                                     segment_kw=dict(lw.segment_kw(), release_fraction=lw.release_fraction))
         except SegmentationError:
             return  # launch not complete yet
         except SubseaImuError as err:
@@ -368,7 +429,8 @@ class IntegratorNode(Node):
             f"{'corrected' if first else 'corrected again'} with in-run biases ({n} samples): inclination "
             f"{float(inclination_deg(q_end)):.2f} deg, azimuth {float(tilt_azimuth_deg(q_end)):.1f} deg, "
             f"heading {float(heading_deg(q_end)):.1f} deg, max speed {sd.terminal_velocity_mps:.2f} m/s; "
-            f"published on {self.corr_path_pub.topic_name} and {self.corr_odom_pub.topic_name}"
+            f"published on {self.corr_path_pub.topic_name} and {self.corr_odom_pub.topic_name} (launch window "
+            f"of {len(imu)} samples)"
         )
 
 
