@@ -1,6 +1,6 @@
 """ament_python packaging for subsea_imu_ros.
 
-Console scripts are installed to ``lib/subsea_imu_ros`` (see setup.cfg) so that
+Console scripts and the node scripts are installed to ``lib/subsea_imu_ros`` (see setup.cfg) so that
 ``ros2 run subsea_imu_ros <name>`` finds them.  Only implemented executables are listed.
 """
 
@@ -10,14 +10,16 @@ from setuptools import find_packages, setup
 
 PACKAGE = "subsea_imu_ros"
 
-# name -> "module:function"; every entry must be a working executable (no stubs).
+# name -> "module:function" (a console script) or a script file (the node executables: their first
+# line installs quiet signal handlers, see subsea_imu_ros/entry.py); every entry must be a working
+# executable (no stubs).
 EXECUTABLES = {
     "subsea-imu": "subsea_imu_ros.cli:main",
-    "replay": "subsea_imu_ros.nodes.replay:main",
-    "calibration": "subsea_imu_ros.nodes.calibration:main",
-    "integrator": "subsea_imu_ros.nodes.integrator:main",
-    "summary": "subsea_imu_ros.nodes.summary:main",
-    "pipeline": "subsea_imu_ros.nodes.pipeline:main",
+    "replay": "subsea_imu_ros/scripts/replay",
+    "calibration": "subsea_imu_ros/scripts/calibration",
+    "integrator": "subsea_imu_ros/scripts/integrator",
+    "summary": "subsea_imu_ros/scripts/summary",
+    "pipeline": "subsea_imu_ros/scripts/pipeline",
 }
 
 setup(
@@ -37,7 +39,8 @@ setup(
     description="Low-cost IMU processing for sub-sea launches on ROS 2 Jazzy",
     license="Apache-2.0",
     tests_require=["pytest"],
+    scripts=[target for target in EXECUTABLES.values() if ":" not in target],
     entry_points={
-        "console_scripts": [f"{name} = {target}" for name, target in EXECUTABLES.items()],
+        "console_scripts": [f"{name} = {target}" for name, target in EXECUTABLES.items() if ":" in target],
     },
 )

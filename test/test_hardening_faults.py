@@ -289,3 +289,29 @@ def test_repeated_signals_during_shutdown_still_exit_0_without_traceback(colcon_
     assert sent >= 1
     assert code == 0, f"{name}: exit {code} after {sent} signals:\n{p.out}"
     assert "Traceback" not in p.out and "KeyboardInterrupt" not in p.out, p.out
+
+
+@pytest.mark.parametrize("name", ["replay", "calibration", "integrator", "summary", "pipeline"])
+def test_a_signal_during_start_up_exits_0_without_traceback(colcon_install, ros_env, drop_bag, name):
+    """SIGINT or SIGTERM while the executable is still importing rclpy and numpy (before the node
+    exists): exit 0, no traceback (subsea_imu_ros.entry installs a quiet handler first).  The signal
+    goes out 0.15 or 0.3 s after the process started (past the interpreter's own start-up, which no
+    Python code can protect); a trial whose node got as far as logging counts
+    as 'after start', which the shutdown test covers -- at least one trial per executable must land
+    in the start-up (nothing logged yet)."""
+    params = {"replay": (f"bag:={drop_bag}", "rate:=1.0"),
+              "pipeline": (f"bag:={drop_bag}", "rate:=1.0", f"initial_azimuth_deg:={AZ}")}.get(name, ())
+    in_start_up = 0
+    for sig, delay_s in ((signal.SIGINT, 0.15), (signal.SIGTERM, 0.15), (signal.SIGINT, 0.3), (signal.SIGTERM, 0.3)):
+        p = Proc(colcon_install, ros_env, name, *params)
+        try:
+            time.sleep(delay_s)
+            logged_before = bool(p.lines)
+            p.p.send_signal(sig)
+            code = p.finish(30)
+        finally:
+            p.kill()
+        in_start_up += not logged_before
+        assert code == 0, f"{name}: exit {code} after {sig.name} at {delay_s} s:\n{p.out}"
+        assert "Traceback" not in p.out and "KeyboardInterrupt" not in p.out, p.out
+    assert in_start_up >= 1, f"{name}: every signal arrived after the node had started logging"

@@ -102,6 +102,11 @@ def run(
     exit_req = ExitRequest()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, exit_req.signalled)
+    entry = sys.modules.get("subsea_imu_ros.entry")  # the executables' start-up (see entry.py)
+    if entry is not None and entry.signalled_during_start_up():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
+        return 0
     nodes: list[Node] = []
     code = 0
     try:
