@@ -305,7 +305,9 @@ def test_a_signal_during_start_up_exits_0_without_traceback(colcon_install, ros_
     for sig, delay_s in ((signal.SIGINT, 0.15), (signal.SIGTERM, 0.15), (signal.SIGINT, 0.3), (signal.SIGTERM, 0.3)):
         p = Proc(colcon_install, ros_env, name, *params)
         try:
-            time.sleep(delay_s)
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                p.p.wait(timeout=delay_s)  # it must not end by itself meanwhile
+            assert p.p.poll() is None, f"{name} ended before the signal:\n{p.out}"
             logged_before = bool(p.lines)
             p.p.send_signal(sig)
             code = p.finish(30)
