@@ -97,7 +97,8 @@ def test_corrected_solution_equals_batch_core_and_is_published(ctx, drop_bag):
     sink.create_subscription(Path, "strapdown/corrected/path", got_path.append, latched_qos())
     ex, rp, cal, integ = _chain(ctx, drop_bag, 0.0)
     ex.add_node(sink)
-    assert spin_until(ex, lambda: integ.corrected_samples == len(imu) and got_odom
+    # the path and the odometry are two topics: wait for both (their delivery order is not fixed)
+    assert spin_until(ex, lambda: integ.corrected_samples == len(imu) and got_odom and got_path
                       and stamp_to_ns(got_odom[-1].header.stamp) == imu.t_ns[-1], 60)
     # a short record: the launch window holds all of it, so the batch core on the whole record and
     # on the window (with the window's segmentation arguments) are the same computation
