@@ -133,9 +133,11 @@ class SummaryNode(Node):
             self._published_json = text
             self.result_pub.publish(string_msg(text))
             d = json.loads(text)
+            az = d.get("final_azimuth_deg")  # null when the inclination is below the azimuth threshold
+            az_text = f"{az:.1f} deg" if isinstance(az, (int, float)) else "undefined (near-vertical)"
             self.get_logger().info(
                 f"launch {'complete' if first else 'summary updated'} ({d.get('samples')} samples): inclination "
-                f"{d.get('final_inclination_deg'):.2f} deg, azimuth {d.get('final_azimuth_deg')}, terminal "
+                f"{d.get('final_inclination_deg'):.2f} deg, azimuth {az_text}, terminal "
                 f"velocity {d.get('terminal_velocity_mps'):.2f} m/s; published on {self.result_pub.topic_name}"
             )
 
