@@ -76,14 +76,7 @@ class _Samples:
     def extend(self, t, w, f) -> None:
         k = t.shape[0]
         if self.i1 + k > self.t.shape[0]:
-            n = self.i1 - self.i0
-            cap = max(4096, 2 * (n + k))
-            for name, shape in (("t", (cap,)), ("w", (cap, 3)), ("f", (cap, 3))):
-                old = getattr(self, name)
-                new = np.zeros(shape, old.dtype)
-                new[:n] = old[self.i0:self.i1]
-                setattr(self, name, new)
-            self.i0, self.i1 = 0, n
+            self._move_to_front(max(4096, 2 * (len(self) + k)))
         self.t[self.i1:self.i1 + k] = t
         self.w[self.i1:self.i1 + k] = w
         self.f[self.i1:self.i1 + k] = f
@@ -99,14 +92,17 @@ class _Samples:
         if self.i0 == self.i1:
             self.i0 = self.i1 = 0
         elif self.i0 > self.t.shape[0] // 2 and len(self) < self.t.shape[0] // 4:  # give memory back
-            n = len(self)
-            cap = max(4096, 2 * n)
-            for name, shape in (("t", (cap,)), ("w", (cap, 3)), ("f", (cap, 3))):
-                old = getattr(self, name)
-                new = np.zeros(shape, old.dtype)
-                new[:n] = old[self.i0:self.i1]
-                setattr(self, name, new)
-            self.i0, self.i1 = 0, n
+            self._move_to_front(max(4096, 2 * len(self)))
+
+    def _move_to_front(self, cap: int) -> None:
+        """New arrays of ``cap`` samples holding the current ones at the front."""
+        n = len(self)
+        for name, shape in (("t", (cap,)), ("w", (cap, 3)), ("f", (cap, 3))):
+            old = getattr(self, name)
+            new = np.zeros(shape, old.dtype)
+            new[:n] = old[self.i0:self.i1]
+            setattr(self, name, new)
+        self.i0, self.i1 = 0, n
 
     def imu(self, frame_id: str) -> ImuSamples:
         s = slice(self.i0, self.i1)
