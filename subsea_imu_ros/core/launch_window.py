@@ -53,60 +53,101 @@ from .quality import QualityAccumulator
 from .segments import HANG_CONTEXT_S, MAX_FALL_S, REST_CONTEXT_S, segment_launch
 from .types import ImuSamples
 
-__all__ = ["LaunchWindow", "WATCH", "LAUNCH", "DONE"]
+__all__ = ["LaunchWindow", "Samples", "WATCH", "LAUNCH", "DONE"]
 
 WATCH, LAUNCH, DONE = "watch", "launch", "done"
 _MARGIN_S = 2.0  # beyond hang_keep_s: the segmenter's smoothing and hang tests near the window start
 _STAGE = 512  # single samples staged before they go in as one block
 
 
-class _Samples:
-    """Growable (t, omega, f) arrays with cheap removal at the front."""
+class Samples:
+    """Growable (t, omega, f) arrays of samples in time order, cheap to remove from the front.
 
-    def __init__(self) -> None:
-        self.t = np.zeros(4096, np.int64)
-        self.w = np.zeros((4096, 3))
-        self.f = np.zeros((4096, 3))
-        self.i0 = 0
-        self.i1 = 0
+    Append at the back (:meth:`extend` a block, :meth:`append` one sample), remove at the front
+    (:meth:`drop_first` a count, :meth:`drop_before` a time); ``t_ns`` / ``omega_b`` / ``f_b`` are
+    views of the held samples (valid until the next change), :meth:`imu` a copy.  Removal only moves
+    an offset; the arrays (``capacity`` samples, at least ``min_capacity``) are reallocated with the
+    held samples at the front when the back is reached (to twice the samples then held) or when more
+    than half of them lies free at the front and under a quarter is held (memory given back), so
+    appending is amortised O(1) and the arrays stay within about twice the most samples held.
+    Used by :class:`LaunchWindow` and the integrator node's live buffer.
+    """
+
+    def __init__(self, min_capacity: int = 4096) -> None:
+        self.min_capacity = int(min_capacity)
+        self._t = np.zeros(self.min_capacity, np.int64)
+        self._w = np.zeros((self.min_capacity, 3))
+        self._f = np.zeros((self.min_capacity, 3))
+        self._i0 = 0  # held: [_i0, _i1)
+        self._i1 = 0
 
     def __len__(self) -> int:
-        return self.i1 - self.i0
+        return self._i1 - self._i0
+
+    @property
+    def capacity(self) -> int:
+        """Samples the arrays can hold now."""
+        return self._t.shape[0]
+
+    @property
+    def t_ns(self) -> np.ndarray:
+        return self._t[self._i0:self._i1]
+
+    @property
+    def omega_b(self) -> np.ndarray:
+        return self._w[self._i0:self._i1]
+
+    @property
+    def f_b(self) -> np.ndarray:
+        return self._f[self._i0:self._i1]
+
+    def _room(self, k: int) -> None:
+        if self._i1 + k > self._t.shape[0]:
+            self._move_to_front(max(self.min_capacity, 2 * (len(self) + k)))
 
     def extend(self, t, w, f) -> None:
         k = t.shape[0]
-        if self.i1 + k > self.t.shape[0]:
-            self._move_to_front(max(4096, 2 * (len(self) + k)))
-        self.t[self.i1:self.i1 + k] = t
-        self.w[self.i1:self.i1 + k] = w
-        self.f[self.i1:self.i1 + k] = f
-        self.i1 += k
+        self._room(k)
+        self._t[self._i1:self._i1 + k] = t
+        self._w[self._i1:self._i1 + k] = w
+        self._f[self._i1:self._i1 + k] = f
+        self._i1 += k
+
+    def append(self, t_ns: int, omega_b, f_b) -> None:
+        """One sample."""
+        self._room(1)
+        self._t[self._i1] = t_ns
+        self._w[self._i1] = omega_b
+        self._f[self._i1] = f_b
+        self._i1 += 1
 
     def drop_before(self, t_ns: int) -> None:
         """Remove the samples older than ``t_ns``."""
-        k = int(np.searchsorted(self.t[self.i0:self.i1], t_ns, side="left"))
+        k = int(np.searchsorted(self.t_ns, t_ns, side="left"))
         self.drop_first(k)
 
     def drop_first(self, k: int) -> None:
-        self.i0 += min(k, len(self))
-        if self.i0 == self.i1:
-            self.i0 = self.i1 = 0
-        elif self.i0 > self.t.shape[0] // 2 and len(self) < self.t.shape[0] // 4:  # give memory back
-            self._move_to_front(max(4096, 2 * len(self)))
+        """Remove the ``k`` oldest samples (all of them if fewer are held)."""
+        self._i0 += min(k, len(self))
+        if self._i0 == self._i1:
+            self._i0 = self._i1 = 0
+        elif self._i0 > self._t.shape[0] // 2 and len(self) < self._t.shape[0] // 4:  # give memory back
+            self._move_to_front(max(self.min_capacity, 2 * len(self)))
 
     def _move_to_front(self, cap: int) -> None:
         """New arrays of ``cap`` samples holding the current ones at the front."""
         n = len(self)
-        for name, shape in (("t", (cap,)), ("w", (cap, 3)), ("f", (cap, 3))):
+        for name, shape in (("_t", (cap,)), ("_w", (cap, 3)), ("_f", (cap, 3))):
             old = getattr(self, name)
             new = np.zeros(shape, old.dtype)
-            new[:n] = old[self.i0:self.i1]
+            new[:n] = old[self._i0:self._i1]
             setattr(self, name, new)
-        self.i0, self.i1 = 0, n
+        self._i0, self._i1 = 0, n
 
-    def imu(self, frame_id: str) -> ImuSamples:
-        s = slice(self.i0, self.i1)
-        return ImuSamples(self.t[s].copy(), self.w[s].copy(), self.f[s].copy(), frame_id=frame_id)
+    def imu(self, frame_id: str, start: int = 0, stop: int | None = None) -> ImuSamples:
+        """The held samples ``[start, stop)`` (positions among the held ones; default: all), a copy."""
+        s = slice(start, stop)
+        return ImuSamples(self.t_ns[s].copy(), self.omega_b[s].copy(), self.f_b[s].copy(), frame_id=frame_id)
 
 
 class LaunchWindow:
@@ -153,7 +194,7 @@ class LaunchWindow:
         self.state = WATCH
         self.max_retained = 0
         self.overflowed = 0  # samples lost to max_samples (the summary is then refused)
-        self._win = _Samples()
+        self._win = Samples()
         self._next_check_ns: int | None = None
         self._stage_t: list[int] = []
         self._stage_w: list = []
@@ -238,7 +279,7 @@ class LaunchWindow:
         except SegmentationError as err:
             if getattr(err, "missing", None) == "release":  # no valid release yet: keep only the hang's end
                 self._trim(t_last)
-                keep = self._win.f[self._win.i0:self._win.i1, 0]
+                keep = self._win.f_b[:, 0]
                 if not np.any(-keep / self.gravity_mps2 < self.release_fraction):
                     self.state = WATCH
             elif getattr(err, "final", False):
