@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..core.launch_window import Samples
 from ..core.types import ImuSamples
 
 __all__ = ["SampleBuffer"]
@@ -15,76 +16,61 @@ class SampleBuffer:
     Indices are *global*: sample ``i`` is the ``i``-th appended since the start (or
     :meth:`clear`), whatever has been dropped.  ``total`` is the number appended, ``start`` the
     index of the oldest one held, ``len()`` the number held (``total - start``).  The owner
-    decides what it still needs; nothing is dropped behind its back.
+    decides what it still needs; nothing is dropped behind its back.  The samples are held in the
+    core's :class:`~subsea_imu_ros.core.launch_window.Samples` (its memory policy: see there).
     """
 
     def __init__(self, frame_id: str = "imu_link") -> None:
         self.frame_id = frame_id
-        self._t = np.zeros(1024, np.int64)
-        self._w = np.zeros((1024, 3))
-        self._f = np.zeros((1024, 3))
-        self._n = 0  # held
-        self.start = 0  # global index of _t[0]
+        self._s = Samples()
+        self.start = 0  # global index of the oldest held sample
 
     def __len__(self) -> int:
-        return self._n
+        return len(self._s)
 
     @property
     def total(self) -> int:
-        return self.start + self._n
+        return self.start + len(self._s)
 
     @property
     def capacity(self) -> int:
-        """Samples the arrays can hold now (they grow to the most ever held, rounded up)."""
-        return self._t.shape[0]
-
-    def _room(self, k: int) -> None:
-        need = self._n + k
-        if need > self._t.shape[0]:
-            cap = max(need, 2 * self._t.shape[0])
-            for name, shape in (("_t", (cap,)), ("_w", (cap, 3)), ("_f", (cap, 3))):
-                old = getattr(self, name)
-                new = np.zeros(shape, old.dtype)
-                new[:self._n] = old[:self._n]
-                setattr(self, name, new)
+        """Samples the arrays can hold now (bounded by about twice the most ever held, at least
+        :attr:`Samples.min_capacity <subsea_imu_ros.core.launch_window.Samples>`)."""
+        return self._s.capacity
 
     def append(self, t_ns: int, omega_b, f_b) -> None:
-        self._room(1)
-        self._t[self._n] = t_ns
-        self._w[self._n] = omega_b
-        self._f[self._n] = f_b
-        self._n += 1
+        self._s.append(t_ns, omega_b, f_b)
 
     def drop_before(self, index: int) -> None:
-        """Forget the samples with global index < ``index`` (the held ones move to the front)."""
-        k = min(int(index) - self.start, self._n)
+        """Forget the samples with global index < ``index``."""
+        k = min(int(index) - self.start, len(self._s))
         if k <= 0:
             return
-        keep = self._n - k
-        self._t[:keep] = self._t[k:self._n]
-        self._w[:keep] = self._w[k:self._n]
-        self._f[:keep] = self._f[k:self._n]
-        self._n = keep
+        self._s.drop_first(k)
         self.start += k
 
     def index_at_or_after(self, t_ns: int) -> int:
         """Global index of the first held sample stamped at or after ``t_ns``."""
-        return self.start + int(np.searchsorted(self._t[:self._n], t_ns))
+        return self.start + int(np.searchsorted(self._s.t_ns, t_ns))
 
     @property
     def last_t_ns(self) -> int | None:
-        return int(self._t[self._n - 1]) if self._n else None
+        return int(self._s.t_ns[-1]) if len(self._s) else None
 
     def omega(self, index: np.ndarray) -> np.ndarray:
-        """Angular rates at global indices (clipped to the held samples)."""
-        return self._w[np.clip(np.asarray(index) - self.start, 0, max(self._n - 1, 0))]
+        """Angular rates at global indices (clipped to the held samples; zeros if none is held)."""
+        index = np.asarray(index)
+        if not len(self._s):
+            return np.zeros(index.shape + (3,))
+        return self._s.omega_b[np.clip(index - self.start, 0, len(self._s) - 1)]
 
     def samples(self, start: int | None = None, stop: int | None = None) -> ImuSamples:
         """The held samples with global index in [start, stop) (a copy); default: all held."""
+        n = len(self._s)
         a = 0 if start is None else max(int(start) - self.start, 0)
-        b = self._n if stop is None else min(max(int(stop) - self.start, 0), self._n)
-        return ImuSamples(self._t[a:b].copy(), self._w[a:b].copy(), self._f[a:b].copy(), frame_id=self.frame_id)
+        b = n if stop is None else min(max(int(stop) - self.start, 0), n)
+        return self._s.imu(self.frame_id, a, b)
 
     def clear(self) -> None:
-        self._n = 0
+        self._s.drop_first(len(self._s))
         self.start = 0
