@@ -1,4 +1,5 @@
-"""Helpers for the node tests: short simulated bags, an rclpy context, bounded spinning.
+"""Helpers for the node tests: short simulated bags, an rclpy context, executors, an Imu source, the
+pipeline in process, bounded spinning.
 
 Every wait here is bounded (a deadline) and polls a condition; nothing sleeps to synchronise.
 """
@@ -6,13 +7,21 @@ Every wait here is bounded (a deadline) and polls a condition; nothing sleeps to
 from __future__ import annotations
 
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
 
 from subsea_imu_ros.bagio import write_imu_bag
+from subsea_imu_ros.conversions import Imu, samples_to_imu_msgs
 from subsea_imu_ros.core.sensor_model import preset
 from subsea_imu_ros.core.simulate import DropParams, simulate_session, write_truth
+from subsea_imu_ros.nodes._main import ExitRequest
+from subsea_imu_ros.nodes.pipeline import build
+from subsea_imu_ros.qos import imu_publisher_qos
 
 
 def short_drop(seed: int = 3, sensor: str = "mems", rate_hz: float = 100.0, **kw):
@@ -37,6 +46,47 @@ def spin_until(executor, predicate, timeout_s: float = 10.0, step_s: float = 0.0
             return bool(predicate())
         executor.spin_once(timeout_sec=step_s)
     return True
+
+
+def executor(ctx, *nodes, events: bool = False):
+    """A SingleThreadedExecutor (``events``: rclpy's EventsExecutor) on ``ctx``'s context spinning ``nodes``."""
+    ex = (EventsExecutor if events else SingleThreadedExecutor)(context=ctx.context)
+    for n in nodes:
+        ex.add_node(n)
+    return ex
+
+
+class ImuSource:
+    """A node ``name`` publishing Imu on ``topic`` (the nodes' publisher QoS): ``node``, ``pub``."""
+
+    def __init__(self, ctx, name: str = "src", topic: str = "imu/data_calibrated"):
+        self.node = ctx.add(Node(name, context=ctx.context))
+        self.pub = self.node.create_publisher(Imu, topic, imu_publisher_qos())
+
+    def publish(self, ex, imu, timeout_s: float = 10.0) -> None:
+        """Every sample of ``imu`` as an Imu message, once the topic has a subscriber (spinning ``ex``,
+        bounded)."""
+        assert spin_until(ex, lambda: self.pub.get_subscription_count() >= 1, timeout_s), \
+            f"{self.pub.topic_name}: no subscriber"
+        for m in samples_to_imu_msgs(imu):
+            self.pub.publish(m)
+
+
+@contextmanager
+def pipeline_in_process(bag, **params):
+    """The pipeline's four nodes (``nodes.pipeline.build``) in this process on their own context, with
+    ``bag`` and ``params`` as ``--ros-args -p``, and an EventsExecutor spinning them: yields
+    ``((calibration, integrator, summary, replay), executor)``; the context is closed after."""
+    args = ["x", "--ros-args", "-p", f"bag:={bag}"]
+    for k, v in params.items():
+        args += ["-p", f"{k}:={v}"]
+    ctx = RosContext(args=args)
+    try:
+        nodes = build(ExitRequest(), context=ctx.context)
+        ctx.nodes.extend(nodes)
+        yield tuple(nodes), executor(ctx, *nodes, events=True)
+    finally:
+        ctx.close()
 
 
 class RosContext:

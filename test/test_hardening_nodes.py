@@ -27,18 +27,17 @@ import threading
 import time
 
 import pytest
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from ros_fixtures import Proc, RosContext, short_drop, spin_until, write_session_bag
+from ros_fixtures import ImuSource, Proc, RosContext, executor, short_drop, spin_until, write_session_bag
 from std_srvs.srv import Trigger
 
 from subsea_imu_ros.bagio import read_imu
 from subsea_imu_ros.cli import main as cli_main
-from subsea_imu_ros.conversions import Imu, samples_to_imu_msgs
+from subsea_imu_ros.conversions import Imu
 from subsea_imu_ros.nodes.summary import SummaryNode
-from subsea_imu_ros.qos import imu_publisher_qos, service_qos
+from subsea_imu_ros.qos import service_qos
 
 pytestmark = pytest.mark.ros
 AZ = 30.0
@@ -77,8 +76,7 @@ def wait_subscribed(node, topic: str, count: int, ex, timeout_s=30.0):
 
 def call_summary(ctx, timeout_s=30.0):
     node = ctx.add(Node("hardening_client", context=ctx.context))
-    ex = SingleThreadedExecutor(context=ctx.context)
-    ex.add_node(node)
+    ex = executor(ctx, node)
     cli = node.create_client(Trigger, "/launch_summary")
     assert spin_until(ex, cli.service_is_ready, timeout_s)
     fut = cli.call_async(Trigger.Request())
@@ -132,8 +130,7 @@ def test_a_subscriber_with_incompatible_qos_is_reported_not_ignored(colcon_insta
                              QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                                         durability=DurabilityPolicy.TRANSIENT_LOCAL),
                              event_callbacks=SubscriptionEventCallbacks(incompatible_qos=events.append))
-    ex = SingleThreadedExecutor(context=ctx.context)
-    ex.add_node(node)
+    ex = executor(ctx, node)
     assert spin_until(ex, lambda: events, 30), "no incompatible-QoS event on the subscriber side"
     deadline = time.monotonic() + 30
     while "requesting incompatible QoS" not in cal.out and time.monotonic() < deadline:
@@ -147,14 +144,9 @@ def test_twenty_concurrent_service_clients_all_get_the_correct_summary(ctx, drop
     imu = read_imu(drop_bag)
     summ = ctx.add(SummaryNode(context=ctx.context, parameter_overrides=[
         Parameter("imu_qos", value="reliable"), Parameter("initial_azimuth_deg", value=AZ)]))
-    src_node = ctx.add(Node("hardening_src", context=ctx.context))
-    src = src_node.create_publisher(Imu, "imu/data_calibrated", imu_publisher_qos())
-    server_ex = SingleThreadedExecutor(context=ctx.context)
-    server_ex.add_node(summ)
-    server_ex.add_node(src_node)
-    assert spin_until(server_ex, lambda: src.get_subscription_count() >= 1, 10)
-    for m in samples_to_imu_msgs(imu):
-        src.publish(m)
+    src = ImuSource(ctx, "hardening_src")
+    server_ex = executor(ctx, summ, src.node)
+    src.publish(server_ex, imu)
     assert spin_until(server_ex, lambda: summ.received >= len(imu), 30)
     # the server spins in its own thread; 20 clients (own nodes) ask at the same time
     stop = threading.Event()
@@ -166,12 +158,9 @@ def test_twenty_concurrent_service_clients_all_get_the_correct_summary(ctx, drop
     th = threading.Thread(target=serve, daemon=True)
     th.start()
     try:
-        client_ex = SingleThreadedExecutor(context=ctx.context)
-        clients = []
-        for i in range(20):
-            n = ctx.add(Node(f"mission_{i}", context=ctx.context))
-            client_ex.add_node(n)
-            clients.append(n.create_client(Trigger, "/launch_summary", qos_profile=service_qos()))
+        nodes = [ctx.add(Node(f"mission_{i}", context=ctx.context)) for i in range(20)]
+        client_ex = executor(ctx, *nodes)
+        clients = [n.create_client(Trigger, "/launch_summary", qos_profile=service_qos()) for n in nodes]
         assert spin_until(client_ex, lambda: all(c.service_is_ready() for c in clients), 20)
         futures = [c.call_async(Trigger.Request()) for c in clients]  # all 20 outstanding at once
         assert spin_until(client_ex, lambda: all(f.done() for f in futures), 60)

@@ -5,14 +5,13 @@ faults reported, reset, and the state held bounded whatever the record's length 
 
 import numpy as np
 import pytest
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from ros_fixtures import RosContext, short_drop, spin_until, write_session_bag
+from ros_fixtures import ImuSource, RosContext, executor, short_drop, spin_until, write_session_bag
 from std_srvs.srv import Trigger
 
 from subsea_imu_ros.bagio import read_imu
-from subsea_imu_ros.conversions import Imu, Odometry, Path, samples_to_imu_msgs, stamp_to_ns
+from subsea_imu_ros.conversions import Odometry, Path, samples_to_imu_msgs, stamp_to_ns
 from subsea_imu_ros.core.launch_window import DONE
 from subsea_imu_ros.core.quality import clean_samples
 from subsea_imu_ros.core.strapdown import Trajectory, integrate
@@ -20,7 +19,7 @@ from subsea_imu_ros.core.types import ImuSamples
 from subsea_imu_ros.nodes.calibration import CalibrationNode
 from subsea_imu_ros.nodes.integrator import IntegratorNode, corrected_batch
 from subsea_imu_ros.nodes.replay import ReplayNode
-from subsea_imu_ros.qos import imu_publisher_qos, latched_qos
+from subsea_imu_ros.qos import latched_qos
 
 pytestmark = pytest.mark.ros
 
@@ -59,9 +58,7 @@ def _chain(ctx, bag, rate):
         imu_qos="reliable", initial_azimuth_deg=30.0, idle_finish=0.3, correction_period=0.2)))
     integ.states = _record_states(integ)
     cal = ctx.add(CalibrationNode(context=ctx.context, parameter_overrides=_p(imu_qos="reliable")))
-    ex = SingleThreadedExecutor(context=ctx.context)
-    for n in (integ, cal):
-        ex.add_node(n)
+    ex = executor(ctx, integ, cal)
     assert spin_until(ex, lambda: cal.pub.get_subscription_count() >= 1, 10)
     rp = ctx.add(ReplayNode(context=ctx.context, parameter_overrides=_p(
         bag=str(bag), rate=rate, wait_for_subscribers=1, progress_period=0.0)))
@@ -120,19 +117,14 @@ def test_stamp_faults_are_dropped_counted_and_gaps_reported(ctx):
     t[450:] += 200_000_000   # a 0.2 s gap
     faulty = s.with_values(t_ns=t)
     integ = ctx.add(IntegratorNode(context=ctx.context, parameter_overrides=_p(imu_qos="reliable")))
-    src = ctx.add(Node("src", context=ctx.context))
-    pub = src.create_publisher(Imu, "imu/data_calibrated", imu_publisher_qos())
-    ex = SingleThreadedExecutor(context=ctx.context)
-    ex.add_node(integ)
-    ex.add_node(src)
-    assert spin_until(ex, lambda: pub.get_subscription_count() >= 1, 10)
-    for m in samples_to_imu_msgs(faulty):
-        pub.publish(m)
+    src = ImuSource(ctx)
+    ex = executor(ctx, integ, src.node)
+    src.publish(ex, faulty)
     assert spin_until(ex, lambda: integ.received >= 600, 20)
     assert integ.dropped_backwards == 2 and integ.gaps == 1
     assert integ.sd is not None and integ.accepted == 598
     # reset forgets everything
-    cli = src.create_client(Trigger, "/integrator/reset")
+    cli = src.node.create_client(Trigger, "/integrator/reset")
     assert spin_until(ex, cli.service_is_ready, 10)
     fut = cli.call_async(Trigger.Request())
     assert spin_until(ex, fut.done, 10) and fut.result().success
@@ -143,16 +135,12 @@ def test_ned_frame_publishes_in_odom_ned(ctx, drop_bag):
     imu = read_imu(drop_bag)[:500]
     integ = ctx.add(IntegratorNode(context=ctx.context, parameter_overrides=_p(
         imu_qos="reliable", nav_frame="ned", idle_finish=0.2)))
-    src = ctx.add(Node("src", context=ctx.context))
-    pub = src.create_publisher(Imu, "imu/data_calibrated", imu_publisher_qos())
+    src = ImuSource(ctx)
     odom = []
-    src.create_subscription(Odometry, "strapdown/odometry", odom.append, 1000)
-    ex = SingleThreadedExecutor(context=ctx.context)
-    ex.add_node(integ)
-    ex.add_node(src)
-    assert spin_until(ex, lambda: pub.get_subscription_count() >= 1 and integ.odom_pub.get_subscription_count(), 10)
-    for m in samples_to_imu_msgs(imu):
-        pub.publish(m)
+    src.node.create_subscription(Odometry, "strapdown/odometry", odom.append, 1000)
+    ex = executor(ctx, integ, src.node)
+    assert spin_until(ex, lambda: integ.odom_pub.get_subscription_count(), 10)
+    src.publish(ex, imu)
     assert spin_until(ex, lambda: integ._finished and len(odom) >= integ.emitted, 20)
     assert odom[-1].header.frame_id == "odom_ned" and odom[-1].child_frame_id == "base_link"
     enu = integ.last_states.p_n[-1]
@@ -181,14 +169,9 @@ def test_sample_faults_go_through_the_cores_sample_filter(ctx, capfd):
     integ = ctx.add(IntegratorNode(context=ctx.context, parameter_overrides=_p(
         imu_qos="reliable", idle_finish=0.3, correct_after_rest=False)))
     states = _record_states(integ)
-    src = ctx.add(Node("src", context=ctx.context))
-    pub = src.create_publisher(Imu, "imu/data_calibrated", imu_publisher_qos())
-    ex = SingleThreadedExecutor(context=ctx.context)
-    ex.add_node(integ)
-    ex.add_node(src)
-    assert spin_until(ex, lambda: pub.get_subscription_count() >= 1, 10)
-    for m in samples_to_imu_msgs(faulty):
-        pub.publish(m)
+    src = ImuSource(ctx)
+    ex = executor(ctx, integ, src.node)
+    src.publish(ex, faulty)
     assert spin_until(ex, lambda: integ.received >= len(faulty) and integ._finished, 30)
     assert integ.dropped_nonfinite == report.nonfinite == 21
     assert integ.dropped_backwards == report.out_of_order_dropped == 2

@@ -10,13 +10,11 @@ import sys
 import pytest
 from conftest import validate_launch_summary
 from rclpy.parameter import Parameter
-from ros_fixtures import RosContext, short_drop, spin_until, write_session_bag
+from ros_fixtures import pipeline_in_process, short_drop, spin_until, write_session_bag
 from test_node_executables import _finish, _start, _wait_for_line
 from test_node_summary import AZ, cli_json
 
 from subsea_imu_ros.bagio import read_imu
-from subsea_imu_ros.nodes._main import ExitRequest
-from subsea_imu_ros.nodes.pipeline import build
 
 pytestmark = pytest.mark.ros
 
@@ -27,17 +25,8 @@ def drop_bag(tmp_path_factory):
 
 
 def test_pipeline_in_process_loses_nothing(drop_bag):
-    ctx = RosContext(args=["x", "--ros-args", "-p", f"bag:={drop_bag}", "-p", "rate:=0.0",
-                           "-p", f"initial_azimuth_deg:={AZ}", "-p", "idle_finish:=0.3"])
-    try:
-        nodes = build(ExitRequest(), context=ctx.context)
-        ctx.nodes.extend(nodes)
+    with pipeline_in_process(drop_bag, rate=0.0, initial_azimuth_deg=AZ, idle_finish=0.3) as (nodes, ex):
         cal, integ, summ, rp = nodes
-        from rclpy.experimental import EventsExecutor
-
-        ex = EventsExecutor(context=ctx.context)
-        for n in nodes:
-            ex.add_node(n)
         n = len(read_imu(drop_bag))
         assert spin_until(ex, lambda: rp.finished.is_set() and integ._finished and summ.received >= n, 60)
         assert rp.published == cal.published == integ.received == summ.received == n
@@ -48,8 +37,6 @@ def test_pipeline_in_process_loses_nothing(drop_bag):
         assert integ.get_parameter("imu_qos").value == "reliable"
         assert summ.get_parameter("initial_azimuth_deg").value == AZ
         rp.set_parameters([Parameter("rate", value=2.0)])
-    finally:
-        ctx.close()
 
 
 def test_pipeline_executable_serves_a_separate_client_and_exits_0(colcon_install, ros_env, drop_bag):

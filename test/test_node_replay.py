@@ -3,10 +3,9 @@ temperature, start_offset, pause/resume, run-time rate change, bad bag refused."
 
 import numpy as np
 import pytest
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from ros_fixtures import RosContext, short_drop, spin_until, write_session_bag
+from ros_fixtures import RosContext, executor, short_drop, spin_until, write_session_bag
 from std_srvs.srv import SetBool, Trigger
 
 from subsea_imu_ros.conversions import Clock, Imu, Temperature, imu_msgs_to_samples, stamp_to_ns
@@ -48,19 +47,12 @@ def _replay(ctx, bag, **params):
     return ctx.add(ReplayNode(context=ctx.context, parameter_overrides=over))
 
 
-def _executor(ctx, *nodes):
-    ex = SingleThreadedExecutor(context=ctx.context)
-    for n in nodes:
-        ex.add_node(n)
-    return ex
-
-
 @pytest.mark.parametrize("rate", [0.0, 10.0])
 def test_replay_loses_nothing_and_keeps_stamps_at_rate(ctx, drop_bag, rate):
     s, bag = drop_bag
     sink = Sink(ctx, clock=True)
     rp = _replay(ctx, bag, rate=rate, publish_clock=True, progress_period=0.5)
-    ex = _executor(ctx, sink.node, rp)
+    ex = executor(ctx, sink.node, rp)
     assert spin_until(ex, lambda: rp.finished.is_set() and len(sink.imu) >= len(s.imu), 30)
     assert rp._exit.requested and rp._exit.code == 0  # end of bag: exit 0
     got = imu_msgs_to_samples(sink.imu)
@@ -77,7 +69,7 @@ def test_start_offset_skips_the_first_seconds(ctx, drop_bag):
     s, bag = drop_bag
     sink = Sink(ctx, temp=False)
     rp = _replay(ctx, bag, rate=0.0, start_offset=2.0)
-    ex = _executor(ctx, sink.node, rp)
+    ex = executor(ctx, sink.node, rp)
     expected = int(np.sum(s.imu.t_ns >= s.imu.t_ns[0] + 2_000_000_000))
     assert spin_until(ex, lambda: rp.finished.is_set() and len(sink.imu) >= expected, 30)
     assert len(sink.imu) == expected
@@ -96,7 +88,7 @@ def test_pause_stops_publishing_and_resume_continues(ctx, drop_bag):
     s, bag = drop_bag
     sink = Sink(ctx, temp=False)
     rp = _replay(ctx, bag, rate=20.0)
-    ex = _executor(ctx, sink.node, rp)
+    ex = executor(ctx, sink.node, rp)
     assert spin_until(ex, lambda: len(sink.imu) >= 50, 20)
     assert _call(ex, sink.node, Trigger, "/replay/pause", Trigger.Request()).success
     assert rp.paused
@@ -115,7 +107,7 @@ def test_rate_parameter_changes_at_run_time(ctx, drop_bag):
     s, bag = drop_bag
     sink = Sink(ctx, temp=False)
     rp = _replay(ctx, bag, rate=1.0)
-    ex = _executor(ctx, sink.node, rp)
+    ex = executor(ctx, sink.node, rp)
     assert spin_until(ex, lambda: len(sink.imu) >= 5, 10)
     res = rp.set_parameters([Parameter("rate", value=0.0)])[0]
     assert res.successful

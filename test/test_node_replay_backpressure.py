@@ -20,15 +20,11 @@ import sys
 
 import numpy as np
 import pytest
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from ros_fixtures import RosContext, short_drop, spin_until, write_session_bag
+from ros_fixtures import RosContext, executor, pipeline_in_process, short_drop, spin_until, write_session_bag
 from test_node_executables import _finish, _start, _wait_for_line
 
 from subsea_imu_ros.conversions import Imu, imu_msgs_to_samples
-from subsea_imu_ros.nodes._main import ExitRequest
-from subsea_imu_ros.nodes.pipeline import build
 from subsea_imu_ros.nodes.replay import IN_FLIGHT_MAX
 from subsea_imu_ros.qos import imu_subscription_qos
 
@@ -50,13 +46,6 @@ def ctx():
     c.close()
 
 
-def _executor(ctx, *nodes):
-    ex = SingleThreadedExecutor(context=ctx.context)
-    for n in nodes:
-        ex.add_node(n)
-    return ex
-
-
 def _sink(ctx, name="sink"):
     node = ctx.add(Node(name, context=ctx.context))
     got: list = []
@@ -73,7 +62,7 @@ def test_rate0_replay_waits_out_a_stalled_subscriber_and_loses_nothing(colcon_in
     proc = _start(colcon_install, ros_env, "replay", f"bag:={bag}", "rate:=0.0", "wait_for_subscribers:=1")
     try:
         lines = _wait_for_line(proc, "history full after", 60)  # without the fix: exit 1 here
-        ex = _executor(ctx, sink)
+        ex = executor(ctx, sink)
         assert spin_until(ex, lambda: len(got) >= len(s.imu) or proc.poll() not in (None, 0), 120)
         code, out = _finish(proc, 60)
     finally:
@@ -112,22 +101,14 @@ def test_one_process_pipeline_at_rate0_integrates_every_message_of_a_long_bag(lo
     keeps every stage below it, so all of a bag longer than the histories reaches every node."""
     s, bag = long_bag
     n = len(s.imu)
-    ctx = RosContext(args=["x", "--ros-args", "-p", f"bag:={bag}", "-p", "rate:=0.0",
-                           "-p", f"initial_azimuth_deg:={s.truth['initial_azimuth_deg']}", "-p", "idle_finish:=0.5"])
-    try:
-        nodes = build(ExitRequest(), context=ctx.context)
-        ctx.nodes.extend(nodes)
+    with pipeline_in_process(bag, rate=0.0, initial_azimuth_deg=s.truth["initial_azimuth_deg"],
+                             idle_finish=0.5) as (nodes, ex):
         cal, integ, summ, rp = nodes
-        ex = EventsExecutor(context=ctx.context)
-        for node in nodes:
-            ex.add_node(node)
         spin_until(ex, lambda: (rp.finished.is_set() and integ._finished and summ.received >= n)
                    or rp._exit.requested, 120)
         assert not rp._exit.requested, f"replay stopped, exit {rp._exit.code}"
         assert rp.published == cal.published == integ.received == summ.received == n
         assert integ.emitted == n - integ.align_index
-    finally:
-        ctx.close()
 
 
 @pytest.mark.slow
@@ -149,7 +130,7 @@ def test_pipeline_in_separate_processes_integrates_every_message_of_a_long_bag(c
         _wait_for_line(procs["summary"], "serving", 60)
         # the calibrated stream is volatile: start the replay once its two subscribers are in the graph
         graph = ctx.add(Node("graph", context=ctx.context))
-        ex = _executor(ctx, graph)
+        ex = executor(ctx, graph)
         assert spin_until(ex, lambda: graph.count_subscribers("/imu/data_calibrated") >= 2
                           and graph.count_publishers("/imu/data_calibrated") >= 1, 30)
         replay = _start(colcon_install, ros_env, "replay", f"bag:={bag}", "rate:=0.0", "wait_for_subscribers:=1")
