@@ -108,3 +108,44 @@ def test_behind_replay_and_calibration_the_json_equals_the_cli(ctx, drop_bag):
     want = json.loads(cli_json(drop_bag))
     got = json.loads(text)
     assert got == want
+
+
+@pytest.mark.parametrize("executor", ["single", "events"])
+def test_logs_when_a_publisher_matches_and_when_it_is_gone(ctx, capfd, executor):
+    """The matched / gone lines (nodes/_matched.py) on imu/data_calibrated, with both executors (the
+    pipeline runs an EventsExecutor, whose first matched payload has its *_change fields at 0)."""
+    from rclpy.experimental import EventsExecutor
+
+    summ = ctx.add(SummaryNode(context=ctx.context, parameter_overrides=_p(imu_qos="reliable")))
+    src = ctx.add(Node("matched_src", context=ctx.context))
+    ex = (EventsExecutor if executor == "events" else SingleThreadedExecutor)(context=ctx.context)
+    ex.add_node(summ)
+    ex.add_node(src)
+    err: list[str] = []
+
+    def logged(needle: str) -> bool:
+        err.append(capfd.readouterr().err)
+        return needle in "".join(err)
+
+    spin_until(ex, lambda: False, 0.3)
+    assert not logged("/imu/data_calibrated: matched"), "".join(err)
+    pub = src.create_publisher(Imu, "imu/data_calibrated", imu_publisher_qos())
+    assert spin_until(ex, lambda: logged("[summary]: /imu/data_calibrated: matched 1 publisher(s) (1 matched)"),
+                      10), "".join(err)
+    src.destroy_publisher(pub)
+    assert spin_until(ex, lambda: logged("[summary]: /imu/data_calibrated: 1 publisher(s) gone (0 matched)"),
+                      10), "".join(err)
+
+
+def test_matched_lines_count_from_the_cumulative_totals():
+    """A publisher replaced between two events (one matched, one gone, net change 0) gives both lines."""
+    from types import SimpleNamespace as S
+
+    from subsea_imu_ros.nodes._matched import MatchedLog
+
+    log = MatchedLog("/imu/data_calibrated", "publisher")
+    assert log.lines(S(current_count=1, total_count=1)) == ["/imu/data_calibrated: matched 1 publisher(s) (1 matched)"]
+    assert log.lines(S(current_count=1, total_count=1)) == []
+    assert log.lines(S(current_count=1, total_count=2)) == ["/imu/data_calibrated: matched 1 publisher(s) (2 matched)",
+                                                            "/imu/data_calibrated: 1 publisher(s) gone (1 matched)"]
+    assert log.lines(S(current_count=0, total_count=2)) == ["/imu/data_calibrated: 1 publisher(s) gone (0 matched)"]

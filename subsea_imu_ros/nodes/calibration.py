@@ -20,6 +20,9 @@ acknowledging (slow, stopped, or killed and still matched until its DDS lease ex
 default with Fast DDS) and 5000 messages are outstanding, ``publish`` is refused; the node then
 **holds** the sample (retries it, warning every ``log_throttle`` s) instead of dropping it -- which
 in turn holds its own input, and so a rate-0 replay, until the subscriber catches up or is gone.
+
+Logs ``/imu/data_raw: matched K publisher(s) (N matched)`` / ``... gone (N matched)`` (also for
+``/imu/temperature``, and with ``subscription(s)`` for ``/imu/data_calibrated``; :mod:`._matched`).
 """
 
 from __future__ import annotations
@@ -42,6 +45,7 @@ from ..core.frames import NS_PER_S
 from ..core.types import ImuSamples
 from ..qos import imu_publisher_qos, imu_subscription_qos
 from ._main import ExitRequest, run
+from ._matched import publisher_events, subscription_events
 
 __all__ = ["CalibrationNode", "main"]
 
@@ -73,10 +77,13 @@ class CalibrationNode(Node):
         self.dropped_nonfinite = 0
         self._warned_at: dict[str, float] = {}
         self._held_warned = -math.inf
-        self.pub = self.create_publisher(Imu, "imu/data_calibrated", imu_publisher_qos(self.cfg.qos_reliability))
+        self.pub = self.create_publisher(Imu, "imu/data_calibrated", imu_publisher_qos(self.cfg.qos_reliability),
+                                         event_callbacks=publisher_events(self, "imu/data_calibrated"))
         sub_qos = imu_subscription_qos(self.cfg.imu_qos)
-        self.create_subscription(Imu, "imu/data_raw", self._on_imu, sub_qos)
-        self.create_subscription(Temperature, "imu/temperature", self._on_temperature, sub_qos)
+        self.create_subscription(Imu, "imu/data_raw", self._on_imu, sub_qos,
+                                 event_callbacks=subscription_events(self, "imu/data_raw"))
+        self.create_subscription(Temperature, "imu/temperature", self._on_temperature, sub_qos,
+                                 event_callbacks=subscription_events(self, "imu/temperature"))
         self.add_on_set_parameters_callback(P.on_set(P.CALIBRATION, self._apply_params))
         self.get_logger().info(self._describe(self.cfg.calibration_file))
 

@@ -46,6 +46,8 @@ Restart semantics -- **reset**: the node keeps nothing across a restart (nor acr
 it aligned, publishes nothing before that, and integrates from there; its corrected solution then
 covers the launch it saw.  The launch summary does not depend on the integrator (the summary node
 keeps its own record).
+
+Logs ``/imu/data_calibrated: matched K publisher(s) (N matched)`` / ``... gone (N matched)`` (:mod:`._matched`).
 """
 
 from __future__ import annotations
@@ -74,6 +76,7 @@ from ..core.types import ImuSamples
 from ..qos import imu_subscription_qos, latched_qos, odometry_qos, service_qos
 from ._buffer import SampleBuffer
 from ._main import ExitRequest, run
+from ._matched import subscription_events
 
 __all__ = ["IntegratorNode", "main", "corrected_batch"]
 
@@ -113,7 +116,8 @@ class IntegratorNode(Node):
         self.path_pub = self.create_publisher(Path, "strapdown/path", latched_qos())
         self.corr_odom_pub = self.create_publisher(Odometry, "strapdown/corrected/odometry", latched_qos())
         self.corr_path_pub = self.create_publisher(Path, "strapdown/corrected/path", latched_qos())
-        self.create_subscription(Imu, "imu/data_calibrated", self._on_imu, imu_subscription_qos(c.imu_qos))
+        self.create_subscription(Imu, "imu/data_calibrated", self._on_imu, imu_subscription_qos(c.imu_qos),
+                                 event_callbacks=subscription_events(self, "imu/data_calibrated"))
         self.create_service(Trigger, "~/reset", self._srv_reset, qos_profile=service_qos())
         self.add_on_set_parameters_callback(P.on_set(P.INTEGRATOR, self._apply_params))
         self.create_timer(c.flush_period, self._flush)

@@ -19,6 +19,8 @@ Samples with NaN/Inf or stamps that do not increase are dropped by the window's 
 accumulator and counted in the JSON's ``quality`` and ``warnings``, as the CLI counts them; a log
 line says so.  ``buffer_max_samples`` caps the window (never reached with the defaults: ~215 s of
 samples); beyond it the summary is refused rather than computed on an incomplete launch.
+
+Logs ``/imu/data_calibrated: matched K publisher(s) (N matched)`` / ``... gone (N matched)`` (:mod:`._matched`).
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from ..conversions import Imu, String, stamp_to_ns, string_msg
 from ..core.errors import SegmentationError, SubseaImuError
 from ..qos import imu_subscription_qos, latched_qos, service_qos
 from ._main import ExitRequest, run
+from ._matched import subscription_events
 
 __all__ = ["SummaryNode", "main", "RESULT_TOPIC"]
 
@@ -60,7 +63,8 @@ class SummaryNode(Node):
         self._checked_n = -1
         self._next_check = 0.0
         self._warned_at = -math.inf
-        self.create_subscription(Imu, "imu/data_calibrated", self._on_imu, imu_subscription_qos(self.cfg.imu_qos))
+        self.create_subscription(Imu, "imu/data_calibrated", self._on_imu, imu_subscription_qos(self.cfg.imu_qos),
+                                 event_callbacks=subscription_events(self, "imu/data_calibrated"))
         self.create_service(Trigger, "launch_summary", self._srv_summary, qos_profile=service_qos())
         self.result_pub = self.create_publisher(String, RESULT_TOPIC, latched_qos()) if self.cfg.publish_result else None
         if self.result_pub is not None:
