@@ -44,11 +44,15 @@ class Proc:
     def out(self) -> str:
         return "".join(self.lines)
 
-    def wait_for(self, needle: str, timeout_s: float) -> bool:
+    def count(self, needle: str) -> int:
+        return sum(needle in line for line in list(self.lines))
+
+    def wait_for(self, needle: str, timeout_s: float, count: int = 1) -> bool:
+        """Until ``needle`` has appeared in ``count`` lines (bounded); False on timeout or exit."""
         deadline = time.monotonic() + timeout_s
-        while needle not in self.out and time.monotonic() < deadline and self.p.poll() is None:
+        while self.count(needle) < count and time.monotonic() < deadline and self.p.poll() is None:
             self.t.join(timeout=0.1)
-        return needle in self.out
+        return self.count(needle) >= count
 
     def peak_rss_mb(self) -> float | None:
         v = self._read_hwm()

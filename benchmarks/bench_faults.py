@@ -71,19 +71,36 @@ def published(replay: Proc) -> int:
     return int(m[-1]) if m else 0
 
 
-def wait_connected(node, timeout_s: float = 60.0) -> None:
-    """Until the integrator and the summary subscribe imu/data_calibrated and the calibration
-    imu/data_raw (else the first messages of the bag can miss a late subscriber: volatile QoS)."""
+# nodes/_matched.py log lines: a reader's "TOPIC: matched K publisher(s) (N matched)" and the
+# calibration node's writer "TOPIC: [matched] K subscription(s) [gone] (N matched)"
+READER_MATCHED = "/imu/data_calibrated: matched "
+WRITER_COUNT = re.compile(r"/imu/data_calibrated: (?:matched )?\d+ subscription\(s\)(?: gone)? \((\d+) matched\)")
+
+
+def wait_connected(procs: dict, count: int = 1, timeout_s: float = 60.0) -> None:
+    """Until imu/data_calibrated is matched (DDS matching, from the nodes' logs) both ways: the
+    integrator and the summary have each matched the calibration node's publisher ``count`` times
+    (2 after a restart of the calibration node) and its writer has both (else the first messages
+    of the bag can miss a late reader: volatile QoS).  The calibration node's match on imu/data_raw
+    is the replay's ``wait_for_subscribers:=1``."""
     deadline = time.monotonic() + timeout_s
-    while not (node.count_subscribers("imu/data_calibrated") >= 2 and node.count_subscribers("imu/data_raw") >= 1):
-        if time.monotonic() > deadline:
-            raise RuntimeError("the nodes did not connect")
-        time.sleep(0.05)
+
+    def writer_count() -> int:
+        m = WRITER_COUNT.findall(procs["calibration"].out)
+        return int(m[-1]) if m else 0
+
+    for name in ("summary", "integrator"):
+        if not procs[name].wait_for(READER_MATCHED, max(deadline - time.monotonic(), 0.0), count):
+            raise RuntimeError(f"{name} did not match imu/data_calibrated (x{count}):\n{procs[name].out}")
+    while writer_count() < 2:
+        if time.monotonic() > deadline or procs["calibration"].p.poll() is not None:
+            raise RuntimeError(f"the calibration node's writer did not match both readers:\n{procs['calibration'].out}")
+        procs["calibration"].t.join(timeout=0.05)
 
 
-def run_once(victim: str, rate: float, bag: Path, kill_after: int, ref: dict, env: dict, node) -> dict:
+def run_once(victim: str, rate: float, bag: Path, kill_after: int, ref: dict, env: dict) -> dict:
     procs = {n: start(n, env) for n in ("summary", "integrator", "calibration")}
-    wait_connected(node)
+    wait_connected(procs)
     replay = Proc("replay", [f"bag:={bag}", f"rate:={rate}", "wait_for_subscribers:=1", "progress_period:=0.1"],
                   env)
     try:
@@ -97,6 +114,8 @@ def run_once(victim: str, rate: float, bag: Path, kill_after: int, ref: dict, en
         old = procs[victim]
         procs[victim] = start(victim, env)
         restart_s = time.monotonic() - t_kill
+        if victim == "calibration":
+            wait_connected(procs, count=2)
         replay_code = replay.p.wait(timeout=300)
         replay.t.join(timeout=5)
         resp = {"success": False}
@@ -153,15 +172,9 @@ def main() -> int:
              "victim       rate  msgs  killed@ restart_s | summary  lost  gap_s  held_s  replay | realigned corrected"
              " | d_incl  d_head   d_tv  equal gap_warning"]
     ok = True
-    os.environ.update(ROS_DOMAIN_ID=env["ROS_DOMAIN_ID"], ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    import rclpy
-    from rclpy.node import Node
-
-    rclpy.init()
-    node = Node("bench_faults_graph")
     for victim, rate, hang, kill_after in SCENARIOS:
         for _ in range(args.runs):
-            r = run_once(victim, rate, bags[hang], kill_after, refs[hang], env, node)
+            r = run_once(victim, rate, bags[hang], kill_after, refs[hang], env)
             lost = None if r["samples"] is None else r["n"] - r["samples"]
             gap = "-" if r["gap_s"] is None else f"{r['gap_s']:.2f}"
             line = (f"{victim:11s} {rate:5.1f} {r['n']:5d} {r['killed_at']:8d} {r['restart_s']:9.1f} | "
@@ -173,8 +186,6 @@ def main() -> int:
             lines.append(line)
             print(line, flush=True)
             ok &= r["replay_exit"] == 0 and all(c == 0 for c in r["codes"].values()) and r["samples"] is not None
-    node.destroy_node()
-    rclpy.try_shutdown()
     text = "\n".join(lines) + "\n"
     print(text)
     if args.out:

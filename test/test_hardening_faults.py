@@ -33,6 +33,7 @@ import time
 
 import numpy as np
 import pytest
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from ros_fixtures import Proc, RosContext, short_drop, spin_until, write_session_bag
@@ -53,6 +54,11 @@ PARAMS = {"calibration": ("imu_qos:=reliable",),
           "integrator": ("imu_qos:=reliable", f"initial_azimuth_deg:={AZ}"),
           "summary": ("imu_qos:=reliable", f"initial_azimuth_deg:={AZ}")}
 HELD = "holding the stream"
+# nodes/_matched.py: a reader's "TOPIC: matched K publisher(s) (N matched)", the calibration node's
+# writer "TOPIC: matched K subscription(s) (N matched)" / "TOPIC: K subscription(s) gone (N matched)"
+CAL_TOPIC = "/imu/data_calibrated"
+READER_MATCHED = f"{CAL_TOPIC}: matched "
+WRITER_COUNT = re.compile(re.escape(CAL_TOPIC) + r": (?:matched )?\d+ subscription\(s\)(?: gone)? \((\d+) matched\)")
 
 
 @pytest.fixture(scope="module")
@@ -85,13 +91,18 @@ class Graph:
         self.ctx = RosContext()
         self.node = self.ctx.add(Node("faults_probe", context=self.ctx.context))
         self.stamps: list[int] = []  # imu/data_calibrated as a reliable keep-all reader sees it
+        self.probe_matched = 0  # publishers the probe's reader has matched so far (DDS matching)
         self.node.create_subscription(Imu, "imu/data_calibrated",
                                       lambda m: self.stamps.append(stamp_to_ns(m.header.stamp)),
-                                      imu_subscription_qos("reliable"))
+                                      imu_subscription_qos("reliable"),
+                                      event_callbacks=SubscriptionEventCallbacks(matched=self._on_matched))
         self.corrected: list[Odometry] = []
         self.node.create_subscription(Odometry, "strapdown/corrected/odometry", self.corrected.append, latched_qos())
         self.ex = SingleThreadedExecutor(context=self.ctx.context)
         self.ex.add_node(self.node)
+
+    def _on_matched(self, status) -> None:
+        self.probe_matched = max(self.probe_matched, int(status.total_count))
 
     def start(self, name, *extra) -> Proc:
         p = Proc(self.install, self.env, name, *PARAMS.get(name, ()), *extra)
@@ -111,9 +122,21 @@ class Graph:
         self.until(lambda: p.p.poll() is not None, timeout_s, f"{p.name} exit")
         return p.finish(10)
 
-    def subscribed(self, calibrated: int, raw: int = 1):
-        self.until(lambda: self.node.count_subscribers("imu/data_calibrated") >= calibrated
-                   and self.node.count_subscribers("imu/data_raw") >= raw, 30, "subscriptions")
+    def connected(self, cal: Proc, readers: tuple[Proc, ...] = (), count: int = 1, timeout_s: float = 30.0):
+        """Until imu/data_calibrated is matched (DDS matching, not graph discovery) both ways between
+        ``cal``'s writer and every reader: ``readers`` (nodes) and the probe have each matched a
+        publisher ``count`` times (2 after a restart of the calibration node) and ``cal``'s log says its
+        writer has them all.  A volatile reader matched after the replay started misses the first
+        messages (seen: the summary had 2097 of 2100 samples).  The calibration node's own match on
+        imu/data_raw is the replay's ``wait_for_subscribers:=1`` (the replay's writer count)."""
+
+        def writer_count() -> int:
+            m = WRITER_COUNT.findall(cal.out)
+            return int(m[-1]) if m else 0
+
+        self.until(lambda: self.probe_matched >= count and writer_count() >= len(readers) + 1
+                   and all(p.count(READER_MATCHED) >= count for p in readers), timeout_s,
+                   f"{CAL_TOPIC} matched (x{count}) by {[p.name for p in readers]} and the probe")
 
     def summary(self, samples: int = 0, last_s: float | None = None, timeout_s=60.0) -> dict:
         """The launch summary once it is complete, covers ``samples`` samples and (``last_s``) ends
@@ -168,7 +191,7 @@ def test_integrator_killed_and_restarted_realigns_and_the_summary_is_unchanged(g
     imu = read_imu(drop_bag)
     n = len(imu)
     procs = {name: graph.start(name) for name in ("summary", "integrator", "calibration")}
-    graph.subscribed(calibrated=3)
+    graph.connected(procs["calibration"], (procs["summary"], procs["integrator"]))
     replay = graph.start("replay", f"bag:={drop_bag}", "rate:=1.0", "wait_for_subscribers:=1")
     graph.until(lambda: len(graph.stamps) >= 200, 60, "200 samples into the hang")
     _kill(procs["integrator"])
@@ -200,11 +223,12 @@ def test_calibration_killed_and_restarted_in_the_hang_reports_the_gap_and_keeps_
     last_ns = int(read_imu(drop_bag).t_ns[-1])
     n = len(read_imu(drop_bag))
     procs = {name: graph.start(name) for name in ("summary", "integrator", "calibration")}
-    graph.subscribed(calibrated=3)
+    graph.connected(procs["calibration"], (procs["summary"], procs["integrator"]))
     replay = graph.start("replay", f"bag:={drop_bag}", "rate:=1.0", "wait_for_subscribers:=1")
     graph.until(lambda: len(graph.stamps) >= 200, 60, "200 samples into the hang")
     _kill(procs["calibration"])
     procs["calibration"] = graph.start("calibration")
+    graph.connected(procs["calibration"], (procs["summary"], procs["integrator"]), count=2)
     assert graph.finished(replay, 120) == 0, replay.out
     graph.until(lambda: graph.stamps and graph.stamps[-1] == last_ns, 30, "the last sample")
     ref = cli_summary(drop_bag)
@@ -228,7 +252,7 @@ def test_calibration_killed_and_restarted_in_the_hang_reports_the_gap_and_keeps_
 def test_a_killed_subscriber_holds_the_stream_until_dds_drops_it_then_everything_arrives(graph, long_bag):
     imu = read_imu(long_bag)
     procs = {name: graph.start(name) for name in ("summary", "integrator", "calibration")}
-    graph.subscribed(calibrated=3)
+    graph.connected(procs["calibration"], (procs["summary"], procs["integrator"]))
     replay = graph.start("replay", f"bag:={long_bag}", "rate:=0.0", "wait_for_subscribers:=1")
     graph.until(lambda: len(graph.stamps) >= 500, 60, "500 samples")
     _kill(procs["integrator"])
@@ -245,7 +269,7 @@ def test_a_killed_subscriber_holds_the_stream_until_dds_drops_it_then_everything
 
 def test_a_held_replay_stops_at_once_on_sigint(graph, long_bag):
     cal = graph.start("calibration")
-    graph.subscribed(calibrated=1)
+    graph.connected(cal)
     replay = graph.start("replay", f"bag:={long_bag}", "rate:=0.0", "wait_for_subscribers:=1")
     graph.until(lambda: len(graph.stamps) >= 200, 60, "200 samples")
     cal.p.send_signal(signal.SIGSTOP)
