@@ -40,6 +40,7 @@ PARAMS = {"calibration": ["imu_qos:=reliable"],
           "summary": ["imu_qos:=reliable", f"initial_azimuth_deg:={AZ}"]}
 READY = {"calibration": "no calibration_file", "integrator": "waiting for", "summary": "serving"}
 # (victim, rate, hang_s, kill after N published messages)
+LOG_DIR: str | None = None  # --logs
 SCENARIOS = [("integrator", 1.0, 12.0, 200), ("calibration", 1.0, 12.0, 200),
              ("integrator", 0.0, 80.0, 1000), ("calibration", 0.0, 80.0, 1000)]
 
@@ -132,12 +133,19 @@ def run_once(victim: str, rate: float, bag: Path, kill_after: int, ref: dict, en
             if p.p.poll() is None:
                 p.p.kill()
     s = json.loads(resp["message"]) if resp["success"] else {}
+    if LOG_DIR is not None:  # --logs: every process's output and the summary, for a diagnosis
+        run_dir = Path(LOG_DIR) / f"{victim}_{rate:g}_{time.strftime('%H%M%S')}"
+        run_dir.mkdir(parents=True, exist_ok=True)
+        for p in (replay, old, *procs.values()):
+            (run_dir / f"{p.name}_{p.p.pid}.log").write_text(p.out)
+        (run_dir / "summary.json").write_text(json.dumps(s, indent=1))
     held = [float(x) for p in (replay, old, *procs.values())
             for x in re.findall(r"stream released after ([0-9.]+) s held", p.out)]
     new_int = procs["integrator"].out if victim == "integrator" else ""
     row = {"victim": victim, "rate": rate, "n": ref["samples"], "killed_at": at, "restart_s": restart_s,
            "samples": s.get("samples"), "replay_exit": replay_code, "codes": codes,
            "held_s": max(held) if held else 0.0,
+           "resent": sum(int(x) for x in re.findall(r"(\d+) Imu message\(s\) sent again", replay.out)),
            "gap_s": (s["quality"]["missing_s"] - ref["quality"]["missing_s"]) if s else None,
            "realigned": ("aligned on" in new_int) if victim == "integrator" else None,
            "corrected": ("corrected" in new_int) if victim == "integrator" else None}
@@ -154,11 +162,22 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=2)
     ap.add_argument("--out", default=None)
+    ap.add_argument("--only", default=None, metavar="VICTIM,RATE",
+                    help="run one scenario only, e.g. calibration,0")
+    ap.add_argument("--logs", default=None, metavar="DIR", help="keep every process's output and summary here")
     args = ap.parse_args()
+    global LOG_DIR
+    LOG_DIR = args.logs
+    scenarios = SCENARIOS
+    if args.only:
+        victim, _, rate = args.only.partition(",")
+        scenarios = [s for s in SCENARIOS if s[0] == victim and (not rate or s[1] == float(rate))]
+        if not scenarios:
+            ap.error(f"--only {args.only}: no such scenario (victims: integrator, calibration; rates 1, 0)")
     env = dict(os.environ, PYTHONPATH=str(REPO), ROS_DOMAIN_ID=str(random.randint(150, 230)),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
     tmp = Path(tempfile.mkdtemp(prefix="bench_faults_"))
-    bags = {h: make_bag(tmp / f"drop_{int(h)}", h, seed=21) for h in {s[2] for s in SCENARIOS}}
+    bags = {h: make_bag(tmp / f"drop_{int(h)}", h, seed=21) for h in {s[2] for s in scenarios}}
     refs = {h: cli_summary(b) for h, b in bags.items()}
     try:
         load = os.getloadavg()[0]
@@ -166,19 +185,20 @@ def main() -> int:
         load = float("nan")
     lines = [f"# bench_faults: Python {platform.python_version()}, {os.cpu_count()} cpu(s) shared, Fast DDS, "
              f"localhost; load average {load:.1f} at start",
-             f"# command: .venv/bin/python benchmarks/bench_faults.py --runs {args.runs}",
+             f"# command: .venv/bin/python benchmarks/bench_faults.py --runs {args.runs}"
+             + (f" --only {args.only}" if args.only else ""),
              "# SIGKILL of the victim once the replay has published N messages, then restarted; summary vs the CLI",
              "",
-             "victim       rate  msgs  killed@ restart_s | summary  lost  gap_s  held_s  replay | realigned corrected"
+             "victim       rate  msgs  killed@ restart_s | summary  lost  gap_s  held_s resent  replay | realigned corrected"
              " | d_incl  d_head   d_tv  equal gap_warning"]
     ok = True
-    for victim, rate, hang, kill_after in SCENARIOS:
+    for victim, rate, hang, kill_after in scenarios:
         for _ in range(args.runs):
             r = run_once(victim, rate, bags[hang], kill_after, refs[hang], env)
             lost = None if r["samples"] is None else r["n"] - r["samples"]
             gap = "-" if r["gap_s"] is None else f"{r['gap_s']:.2f}"
             line = (f"{victim:11s} {rate:5.1f} {r['n']:5d} {r['killed_at']:8d} {r['restart_s']:9.1f} | "
-                    f"{r['samples']!s:>7} {lost!s:>5} {gap:>6} {r['held_s']:7.1f} {r['replay_exit']:7d} | "
+                    f"{r['samples']!s:>7} {lost!s:>5} {gap:>6} {r['held_s']:7.1f} {r['resent']:6d} {r['replay_exit']:7d} | "
                     f"{r['realigned']!s:>9} {r['corrected']!s:>9} | ")
             if "d_incl" in r:
                 line += (f"{r['d_incl']:+6.3f} {r['d_head']:+7.3f} {r['d_tv']:+6.3f} {r['equal']!s:>6} "

@@ -196,6 +196,13 @@ REPLAY = (
          "take what is in flight); rate 0: seconds a message may wait on full histories (longer than Fast "
          "DDS's 20 s lease, so a killed subscriber is waited out)",
          read_only=True, lo=0.0),
+    Spec("flow_topic", "imu/data_calibrated", "rate 0: end-to-end flow control on the output of the next stage "
+         "(Imu, same stamps): at most flow_window Imu messages not yet seen there, and those sent again to a "
+         "restarted node (nothing lost when it is killed); empty = off. Engaged only when that topic has a "
+         "publisher at the start of playback", read_only=True),
+    Spec("flow_window", 2000, "rate 0 with flow_topic: Imu messages in flight, not yet seen on flow_topic "
+         "(at most half of the 5000 a reliable writer holds for a reader, so a resend after a restart fits "
+         "beside what a killed reader left unacknowledged)", read_only=True, lo=1, hi=2400),
 )
 
 CALIBRATION = (
@@ -280,6 +287,8 @@ class ReplayConfig:
     exit_at_end: bool
     progress_period: float
     ack_timeout: float
+    flow_topic: str
+    flow_window: int
 
     @classmethod
     def from_values(cls, values: Mapping[str, Any]) -> ReplayConfig:

@@ -41,6 +41,7 @@ __all__ = [
     "clock_qos",
     "odometry_qos",
     "service_qos",
+    "flow_qos",
 ]
 
 IMU_QOS_CHOICES = ("sensor_data", "reliable")
@@ -98,3 +99,10 @@ def odometry_qos() -> QoSProfile:
 def service_qos() -> QoSProfile:
     """Services: reliable, volatile, KEEP_ALL (no pending request is dropped, however many clients)."""
     return _profile(1000, keep_all=True)
+
+
+def flow_qos() -> QoSProfile:
+    """The replay's view of the next stage's output (``flow_topic``): reliable KEEP_LAST(1000), so
+    the last stamps before a downstream node dies are not lost on the way, and a full history
+    drops old stamps (confirmed by any later one) instead of holding the publisher."""
+    return _profile(1000)

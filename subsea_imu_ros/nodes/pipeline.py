@@ -50,7 +50,7 @@ def build(exit_request: ExitRequest, **node_kw):
                     and cal.published - min(integ.received, summ.received) < FLOW_WINDOW)
 
         nodes.append(ReplayNode(
-            exit_request, defaults={"exit_at_end": False, "wait_for_subscribers": 1},
+            exit_request, defaults={"exit_at_end": False, "wait_for_subscribers": 1, "flow_topic": ""},
             start_condition=lambda: cal.pub.get_subscription_count() >= 2, flow_condition=flowing, **node_kw))
     except BaseException:
         for n in nodes:

@@ -20,6 +20,19 @@ the log and exit status 1.  Nothing is lost and memory stays bounded however lon
 end of the bag it waits for acknowledgements, logs a summary with the pacing error, and exits 0
 (``exit_at_end``) or starts again (``loop``).
 
+End-to-end flow control at ``rate: 0`` (:mod:`._flow`): DDS acknowledges on receipt, so a calibration
+node killed with messages in its queue loses them although every one was acknowledged.  When
+``flow_topic`` (default ``imu/data_calibrated``) has a publisher at the start of playback, the
+replay also reads it and keeps at most ``flow_window`` Imu messages sent but not yet seen there
+(matched by header stamp, in order; samples the stage drops, NaN/Inf, are passed over).  When a new
+publisher on ``flow_topic`` appears after its output stopped -- the node was restarted -- the replay
+waits until the new node also subscribes ``imu/data_raw``, gives the other subscribers of the new
+publisher ``RESTART_SETTLE_S`` to match it (discovery runs in parallel in each process), and sends
+the unconfirmed messages again, oldest first; then it goes on with the bag.  At the end of the bag
+it waits until every Imu message has been seen downstream (trailing NaN/Inf samples excepted) or
+until ``ack_timeout`` passes without output there (a warning).  No publisher on ``flow_topic``:
+only the writer's own back-pressure, as above.
+
 Services (private, e.g. ``/replay/pause``): ``~/pause``, ``~/resume`` (std_srvs/Trigger),
 ``~/set_paused`` (std_srvs/SetBool).  ``rate`` and ``loop`` may be changed at run time with
 ``set_parameters``.
@@ -35,8 +48,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from rclpy.duration import Duration
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from std_srvs.srv import SetBool, Trigger
 
 from .. import params as P
@@ -44,7 +59,8 @@ from ..bagio import ImuBagReader
 from ..conversions import Clock, Imu, Temperature, clock_msg
 from ..core.errors import ConfigError, DataError, SubseaImuError
 from ..core.frames import NS_PER_S
-from ..qos import clock_qos, imu_publisher_qos
+from ..qos import clock_qos, flow_qos, imu_publisher_qos
+from ._flow import InFlight, cdr_header_stamp_ns
 from ._main import ExitRequest, run
 
 __all__ = ["ReplayNode", "PacingStats", "main"]
@@ -60,6 +76,14 @@ IN_FLIGHT_MAX = 10_000  # unacknowledged messages a reliable keep-all writer + r
 RETRY_PAUSE_S = (0.01, 0.5)
 PREFETCH = 4096  # messages read ahead of the publisher by the reader thread
 SWITCH_INTERVAL_S = 0.0005  # GIL switch interval: a due message waits at most this for the GIL
+# End-to-end flow control (see the module docstring).  A new publisher on flow_topic counts as a
+# restarted node when the output there has been silent this long (a Python node takes > 1 s to start;
+# a second node joining a live stream finds it flowing and is not sent the backlog).
+RESTART_IDLE_S = 0.5
+RAW_MATCH_HOLD_S = 2.0  # a new imu/data_raw subscription holds the stream this long at most
+HOLD_LOG_S = 1.0  # a flow hold with no output downstream for this long is logged (once per hold)
+RESTART_SETTLE_S = 1.0  # after the restarted node matched: time for its other subscribers to match it
+FLOW_MATCH_WAIT_S = 5.0  # start of playback: wait this long for a graph publisher on flow_topic to match
 _END = object()
 
 
@@ -99,7 +123,8 @@ class ReplayNode(Node):
         r = self._reader
         self._topics = [r.topic] + ([r.temperature_topic] if r.temperature_topic else [])
         qos = imu_publisher_qos(self.cfg.qos_reliability, self.cfg.qos_depth)
-        self.imu_pub = self.create_publisher(Imu, "imu/data_raw", qos)
+        self.imu_pub = self.create_publisher(Imu, "imu/data_raw", qos, event_callbacks=PublisherEventCallbacks(
+            matched=self._on_raw_matched))
         self.temp_pub = self.create_publisher(Temperature, "imu/temperature", qos) if r.temperature_topic else None
         self.clock_pub = self.create_publisher(Clock, "/clock", clock_qos()) if self.cfg.publish_clock else None
         self._pubs = {r.topic: self.imu_pub}
@@ -123,6 +148,21 @@ class ReplayNode(Node):
         self.published_total = 0  # every message published on the IMU/temperature topics
         self.loops_done = 0
         self.backpressure_waits = 0  # publishes that found a full history and were retried
+        # end-to-end flow control (rate 0), shared with the executor's callbacks under _cv
+        self._flow = InFlight()
+        self._flow_on = False  # engaged for this loop of the bag
+        self._down_last = time.monotonic()  # last stamp seen on flow_topic (wall)
+        self._down_new_at: float | None = None  # a new publisher on flow_topic matched (wall)
+        self._raw_new_at: float | None = None  # a new subscription on imu/data_raw matched (wall)
+        self._raw_matched_total = 0  # subscriptions ever matched on imu/data_raw
+        self._raw_total_at_progress = 0  # ... when the last stamp was seen downstream
+        self.resent = 0  # Imu messages sent again to a restarted downstream node
+        self.restarts_seen = 0
+        self._flow_sub = None
+        if self.cfg.flow_topic:
+            self._flow_sub = self.create_subscription(
+                Imu, self.cfg.flow_topic, self._on_downstream, flow_qos(), raw=True,
+                event_callbacks=SubscriptionEventCallbacks(matched=self._on_downstream_matched))
         self.finished = threading.Event()
         self.pacing = PacingStats()
         self.get_logger().info(
@@ -187,6 +227,167 @@ class ReplayNode(Node):
         resp.success = True
         return resp
 
+    # -- end-to-end flow control: executor callbacks ----------------------------------------------
+    def _on_raw_matched(self, info) -> None:
+        with self._cv:
+            self._raw_matched_total = info.total_count
+            if info.total_count_change > 0 and self._flow_on:
+                self._raw_new_at = time.monotonic()  # maybe a restarted node: hold until it is clear
+            self._cv.notify_all()
+
+    def _on_downstream(self, data: bytes) -> None:
+        try:
+            stamp = cdr_header_stamp_ns(data)
+        except ValueError:
+            return
+        with self._cv:
+            if self._flow_on and self._flow.confirm(stamp):
+                self._down_last = time.monotonic()
+                self._raw_total_at_progress = self._raw_matched_total
+                self._cv.notify_all()
+
+    def _on_downstream_matched(self, info) -> None:
+        with self._cv:
+            if info.total_count_change > 0 and self._flow_on:
+                self._down_new_at = time.monotonic()
+            self._cv.notify_all()
+
+    def _flow_state(self) -> str:
+        """Holding _cv: ``go`` (send the next Imu message), ``hold`` or ``restart`` (resend first).
+
+        A new publisher on flow_topic after which nothing comes out there for ``RESTART_IDLE_S`` is a
+        restarted node (its predecessor is dead); output after it means the old one lives on (a
+        second node joined).  A new subscription on imu/data_raw holds the stream until that is
+        clear, so that a restarted node gets the resent messages before any new one."""
+        now = time.monotonic()
+        if self._down_new_at is not None:
+            if self._down_last >= self._down_new_at or not self._flow.imu:
+                self._down_new_at = None
+            elif now - self._down_new_at >= RESTART_IDLE_S:
+                return "restart"
+            else:
+                return "hold"
+        if self._raw_new_at is not None:
+            if self._down_last >= self._raw_new_at or now - self._raw_new_at >= RAW_MATCH_HOLD_S:
+                self._raw_new_at = None
+            else:
+                return "hold"
+        return "go" if self._flow.imu < self.cfg.flow_window else "hold"
+
+    def _flow_engage(self) -> bool:
+        """Start of a loop at rate 0: engage flow control if ``flow_topic`` has a (matching) publisher."""
+        topic = self.cfg.flow_topic
+        if not topic or self._flow_sub is None:
+            return False
+        if self.count_publishers(topic) == 0:
+            self.get_logger().info(f"flow control off: no publisher on {topic} (rate 0 relies on the "
+                                   "subscribers' acknowledgements only)")
+            return False
+        if not self._wait(lambda: self._flow_sub.get_publisher_count() > 0, FLOW_MATCH_WAIT_S):
+            if not self._stop:
+                self.get_logger().warning(f"flow control off: the publisher on {topic} did not match within "
+                                          f"{FLOW_MATCH_WAIT_S:g} s (incompatible QoS?)")
+            return False
+        with self._cv:
+            self._flow.clear()
+            self._flow_on = True
+            self._down_last = time.monotonic()
+            self._down_new_at = self._raw_new_at = None
+            self._raw_total_at_progress = self._raw_matched_total
+        self.get_logger().info(f"flow control on: at most {self.cfg.flow_window} Imu messages in flight until "
+                               f"seen on {topic}; resent to a restarted node")
+        return True
+
+    def _resend(self) -> bool:
+        """A restarted downstream node: once it subscribes imu/data_raw, send it what the old one
+        never passed on.  False if stopped meanwhile."""
+        with self._cv:
+            idle = time.monotonic() - self._down_last
+            self._down_new_at = self._raw_new_at = None
+            self.restarts_seen += 1
+            before = self._raw_total_at_progress
+        self.get_logger().info(f"{self.cfg.flow_topic}: a new publisher and no output there for {idle:.1f} s: "
+                               "the next stage was restarted")
+        self._wait(lambda: self._raw_matched_total > before, self.cfg.wait_for_subscribers_timeout or None)
+        self._wait(lambda: False, RESTART_SETTLE_S)
+        if self._stop:
+            return False
+        with self._cv:
+            pending = self._flow.pending()
+            self._down_last = time.monotonic()
+        n_imu = sum(m.stamp_ns is not None for m in pending)
+        if n_imu:
+            self.get_logger().info(
+                f"sending {n_imu} Imu message(s) again from stamp {pending[0].stamp_ns / NS_PER_S:.3f} s "
+                f"(not seen on {self.cfg.flow_topic} before the restart)")
+        for m in pending:
+            if not self._publish(self._pubs[m.topic], m.cdr):
+                return False
+        self.resent += n_imu
+        return True
+
+    def _flow_gate(self) -> bool:
+        """Before the next Imu message: wait while ``flow_window`` are unconfirmed; handle restarts.
+        False if stopped; DataError when nothing came out downstream for ``ack_timeout``."""
+        held_since = None
+        while True:
+            with self._cv:
+                while not self._stop and (state := self._flow_state()) == "hold":
+                    now = time.monotonic()
+                    idle = now - self._down_last
+                    if idle >= self.cfg.ack_timeout:
+                        raise DataError(
+                            f"nothing came out on {self.cfg.flow_topic} for {idle:.1f} s (ack_timeout "
+                            f"{self.cfg.ack_timeout:g} s) with {self._flow.imu} Imu messages in flight: stopping "
+                            f"after {self.published} Imu messages of {self._reader.message_count}")
+                    if held_since is None and idle >= HOLD_LOG_S:
+                        held_since = now - idle
+                        self.get_logger().info(
+                            f"{self.cfg.flow_topic}: nothing came out for {idle:.1f} s with {self._flow.imu} Imu "
+                            f"messages in flight: holding the stream")
+                    self._cv.wait(0.02)
+                if self._stop:
+                    return False
+            if held_since is not None and state == "go":
+                self.get_logger().info(f"{self.cfg.flow_topic}: stream released after "
+                                       f"{time.monotonic() - held_since:.1f} s held")
+            if state == "go":
+                return True
+            if not self._resend():
+                return False
+
+    def _flow_finish(self) -> None:
+        """End of the bag: wait until every Imu message was seen downstream (see the module docstring)."""
+        while True:
+            with self._cv:
+                state = "go"
+                while not self._stop and self._flow.imu and (state := self._flow_state()) != "restart":
+                    if time.monotonic() - self._down_last >= self.cfg.ack_timeout or self._only_nonfinite_left():
+                        break
+                    self._cv.wait(0.02)
+                left = [m for m in self._flow.pending() if m.stamp_ns is not None]
+            if self._stop:
+                return
+            if state != "restart":
+                break
+            if not self._resend():
+                return
+        bad = [m for m in left if _finite(m.cdr)]
+        if bad:
+            self.get_logger().warning(
+                f"{len(bad)} Imu message(s) from stamp {bad[0].stamp_ns / NS_PER_S:.3f} s were not seen on "
+                f"{self.cfg.flow_topic} within {self.cfg.ack_timeout:g} s (ack_timeout): the next stage may not "
+                "have processed them")
+        with self._cv:
+            self._flow.clear()
+            self._flow_on = False
+
+    def _only_nonfinite_left(self) -> bool:
+        """Holding _cv: the unconfirmed Imu messages are all NaN/Inf ones (the next stage drops them)."""
+        if self._flow.imu > 100:  # not the tail of a bag's faults: do not deserialise thousands
+            return False
+        return not any(_finite(m.cdr) for m in self._flow.pending() if m.stamp_ns is not None)
+
     # -- the playback thread ---------------------------------------------------------------------
     def _play_guarded(self) -> None:
         try:
@@ -243,6 +444,10 @@ class ReplayNode(Node):
             self._play_once()
             if self._stop:
                 return None
+            if self._flow_on:
+                self._flow_finish()
+                if self._stop:
+                    return None
             self._drain((self.published_total - n_total_before) / max(time.monotonic() - t_wall0, 1e-9))
             self.loops_done += 1
             st = self.pacing.summary()
@@ -254,6 +459,8 @@ class ReplayNode(Node):
                 f"({(self.published - n_before) / max(dur, 1e-9):.0f}/s){pacing}"
                 + (f"; {self.backpressure_waits} publish(es) waited for the subscribers (history full)"
                    if self.backpressure_waits else "")
+                + (f"; {self.resent} Imu message(s) sent again after {self.restarts_seen} downstream restart(s)"
+                   if self.restarts_seen else "")
             )
             if not self._loop:
                 return 0
@@ -360,6 +567,8 @@ class ReplayNode(Node):
         imu_topic = r.topic
         clock_pub = self.clock_pub
         last_progress = time.monotonic()
+        self._flow_on = False
+        flow_decided = False
         for msg in self._messages(skip_before):
             t = msg.log_time_ns
             with self._cv:
@@ -382,6 +591,18 @@ class ReplayNode(Node):
                     return
                 rate = self._rate
                 due = self._anchor_wall_ns + int((t - self._anchor_bag_ns) / rate) if rate > 0 else 0
+            flow = False
+            if rate <= 0:
+                if not flow_decided:
+                    flow_decided = True
+                    self._flow_engage()
+                flow = self._flow_on
+                if flow and msg.topic == imu_topic and not self._flow_gate():
+                    return
+            elif self._flow_on:  # the rate was changed from 0: a paced stream is not resent
+                with self._cv:
+                    self._flow.clear()
+                    self._flow_on = False
             if rate <= 0 and self._flow_condition is not None and not self._flow_condition():
                 if not self._wait(self._flow_condition, self.cfg.ack_timeout):
                     if self._stop:
@@ -391,6 +612,10 @@ class ReplayNode(Node):
                                     f"{r.message_count}")
             if clock_pub is not None:
                 clock_pub.publish(clock_msg(t))
+            if flow:
+                stamp = cdr_header_stamp_ns(msg.cdr) if msg.topic == imu_topic else None
+                with self._cv:
+                    self._flow.sent(msg.topic, msg.cdr, stamp)
             if not self._publish(self._pubs[msg.topic], msg.cdr):
                 return
             if rate > 0 and msg.topic == imu_topic:
@@ -415,6 +640,13 @@ class ReplayNode(Node):
             self._thread.join(timeout=5.0)
         self._reader.close()
         return super().destroy_node()
+
+
+def _finite(cdr: bytes) -> bool:
+    """The serialised Imu sample has finite angular velocity and specific force."""
+    m = deserialize_message(cdr, Imu)
+    av, la = m.angular_velocity, m.linear_acceleration
+    return all(np.isfinite((av.x, av.y, av.z, la.x, la.y, la.z)))
 
 
 def main(args=None) -> int:

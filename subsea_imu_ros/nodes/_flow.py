@@ -1,0 +1,86 @@
+"""End-to-end flow control for the replay at ``rate: 0``: what was sent and not yet seen downstream.
+
+DDS acknowledges a message when the reader has *received* it, not when the node has *processed*
+it: a calibration node killed with a few thousand messages in its queue has acknowledged all of
+them, and they are gone.  So the replay also listens to the stage after it (``flow_topic``, by
+default ``imu/data_calibrated``) and keeps every message it sent in an :class:`InFlight` ledger
+until that message's header stamp comes out downstream.  The ledger bounds what is in flight (the
+replay sends the next Imu message only while fewer than ``flow_window`` are unconfirmed) and is
+what the replay sends again when a restarted downstream node appears.
+
+Confirmation is by order, not by value alone: the downstream stage republishes its input in order
+with the header untouched and may drop samples (NaN/Inf), so a stamp seen downstream confirms the
+*first* unconfirmed Imu message with that stamp and everything sent before it.  Duplicate stamps and
+time going backwards in the bag are therefore handled like any other stamp.  No ROS imports here.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections import deque
+from typing import NamedTuple
+
+__all__ = ["Sent", "InFlight", "cdr_header_stamp_ns"]
+
+
+def cdr_header_stamp_ns(cdr: bytes) -> int:
+    """``header.stamp`` (ns) of a serialised message whose first field is a std_msgs/Header
+    (sensor_msgs/Imu, Temperature): the 4-byte encapsulation header, then int32 sec, uint32 nanosec."""
+    if len(cdr) < 12:
+        raise ValueError(f"CDR message of {len(cdr)} bytes has no header stamp")
+    fmt = "<iI" if cdr[1] & 1 else ">iI"  # encapsulation 0x0001 CDR_LE, 0x0000 CDR_BE
+    sec, nsec = struct.unpack_from(fmt, cdr, 4)
+    return sec * 1_000_000_000 + nsec
+
+
+class Sent(NamedTuple):
+    """One published message: ``stamp_ns`` is None for messages not confirmed downstream
+    (temperature: they leave the ledger with the next confirmed Imu message)."""
+
+    topic: str
+    cdr: bytes
+    stamp_ns: int | None
+
+
+class InFlight:
+    """The ledger of sent, unconfirmed messages, in publication order (see the module docstring).
+    Not thread-safe: the replay holds its condition lock around every call."""
+
+    def __init__(self) -> None:
+        self._sent: deque[Sent] = deque()
+        self.imu = 0  # unconfirmed Imu messages in the ledger
+        self.confirmed = 0  # Imu messages confirmed (all time)
+        self.skipped = 0  # Imu messages confirmed by a later stamp (dropped downstream)
+        self.unmatched = 0  # downstream stamps that matched nothing unconfirmed
+
+    def __len__(self) -> int:
+        return len(self._sent)
+
+    def sent(self, topic: str, cdr: bytes, stamp_ns: int | None) -> None:
+        self._sent.append(Sent(topic, cdr, stamp_ns))
+        if stamp_ns is not None:
+            self.imu += 1
+
+    def confirm(self, stamp_ns: int) -> int:
+        """A stamp seen downstream: drop the first unconfirmed Imu message with it and everything
+        before it.  Returns the number of Imu messages confirmed (0 if the stamp matches nothing)."""
+        upto = next((i for i, s in enumerate(self._sent) if s.stamp_ns == stamp_ns), None)
+        if upto is None:
+            self.unmatched += 1
+            return 0
+        n = 0
+        for _ in range(upto + 1):
+            if self._sent.popleft().stamp_ns is not None:
+                n += 1
+        self.imu -= n
+        self.confirmed += n
+        self.skipped += n - 1
+        return n
+
+    def pending(self) -> list[Sent]:
+        """A copy of the unconfirmed messages, oldest first (what to send again)."""
+        return list(self._sent)
+
+    def clear(self) -> None:
+        self._sent.clear()
+        self.imu = 0
