@@ -249,6 +249,38 @@ def test_calibration_killed_and_restarted_in_the_hang_reports_the_gap_and_keeps_
 
 
 @pytest.mark.slow
+def test_calibration_killed_at_rate_0_and_restarted_loses_nothing_the_replay_sends_it_again(graph, long_bag):
+    """End-to-end flow control: DDS acknowledged everything the dead calibration node had received,
+    so only the replay's ledger of what has not come out on imu/data_calibrated can restore it."""
+    imu = read_imu(long_bag)
+    want = imu.t_ns.tolist()
+    procs = {name: graph.start(name) for name in ("summary", "integrator", "calibration")}
+    graph.connected(procs["calibration"], (procs["summary"], procs["integrator"]))
+    replay = graph.start("replay", f"bag:={long_bag}", "rate:=0.0", "wait_for_subscribers:=1")
+    replay.wait_for("flow control on", 60)
+    graph.until(lambda: len(graph.stamps) >= 1000, 60, "1000 samples")
+    _kill(procs["calibration"])
+    procs["calibration"] = graph.start("calibration")
+    assert graph.finished(replay, 240) == 0, replay.out
+    graph.until(lambda: graph.stamps and graph.stamps[-1] == want[-1], 120, "the last sample at the probe")
+    assert "the next stage was restarted" in replay.out and "sent again" in replay.out, replay.out
+    # every sample came out, in order; at the junction a sample the dead node had already published
+    # may come once more (the replay never saw it) -- the summary drops such a repeated stamp
+    assert sorted(set(graph.stamps)) == want
+    assert np.all(np.diff(graph.stamps) >= 0)
+    repeated = len(graph.stamps) - len(want)
+    assert repeated <= 5, repeated
+    ref = cli_summary(long_bag)
+    s = graph.summary(len(imu))
+    assert s["quality"]["usable_samples"] == ref["quality"]["usable_samples"]
+    assert s["quality"]["duplicate_stamps"] - ref["quality"]["duplicate_stamps"] <= repeated
+    same = ("quality", "warnings", "samples")
+    assert {k: v for k, v in s.items() if k not in same} == {k: v for k, v in ref.items() if k not in same}
+    assert all(w in s["warnings"] or "duplicate time stamp" in w for w in s["warnings"] if w not in ref["warnings"])
+    _stop_all(procs)
+
+
+@pytest.mark.slow
 def test_a_killed_subscriber_holds_the_stream_until_dds_drops_it_then_everything_arrives(graph, long_bag):
     imu = read_imu(long_bag)
     procs = {name: graph.start(name) for name in ("summary", "integrator", "calibration")}
@@ -267,13 +299,17 @@ def test_a_killed_subscriber_holds_the_stream_until_dds_drops_it_then_everything
     _stop_all(procs)
 
 
-def test_a_held_replay_stops_at_once_on_sigint(graph, long_bag):
+@pytest.mark.parametrize("flow", ["flow control", "writer back-pressure"])
+def test_a_held_replay_stops_at_once_on_sigint(graph, long_bag, flow):
     cal = graph.start("calibration")
     graph.connected(cal)
-    replay = graph.start("replay", f"bag:={long_bag}", "rate:=0.0", "wait_for_subscribers:=1")
+    extra = ("flow_topic:=''",) if flow == "writer back-pressure" else ()
+    replay = graph.start("replay", f"bag:={long_bag}", "rate:=0.0", "wait_for_subscribers:=1", *extra)
+    replay.wait_for("flow control on" if flow == "flow control" else "flow control off", 60)
     graph.until(lambda: len(graph.stamps) >= 200, 60, "200 samples")
     cal.p.send_signal(signal.SIGSTOP)
-    replay.wait_for("history full", 60)
+    # held at the flow window (nothing comes out downstream), or on the writer's full history
+    replay.wait_for("holding the stream" if flow == "flow control" else "history full", 60)
     assert replay.stop(signal.SIGINT, timeout_s=30) == 0, replay.out
     assert "Traceback" not in replay.out
     cal.p.send_signal(signal.SIGCONT)

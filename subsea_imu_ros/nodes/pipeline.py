@@ -10,7 +10,8 @@ calibration node's output is connected to the integrator and the summary.  At ``
 replay keeps at most ``FLOW_WINDOW`` messages between itself and the calibration node, and between
 the calibration node and the slower of the integrator and the summary: a reliable reader history
 that fills up within one process is never redelivered to (Fast DDS, measured), which stopped the
-stream of any bag longer than ~10,000 messages.
+stream of any bag longer than ~10,000 messages.  (This in-process window replaces the replay's
+``flow_topic`` flow control, which is for nodes in separate processes: ``flow_topic`` is empty here.)
 """
 
 from __future__ import annotations

@@ -24,11 +24,14 @@ End-to-end flow control at ``rate: 0`` (:mod:`._flow`): DDS acknowledges on rece
 node killed with messages in its queue loses them although every one was acknowledged.  When
 ``flow_topic`` (default ``imu/data_calibrated``) has a publisher at the start of playback, the
 replay also reads it and keeps at most ``flow_window`` Imu messages sent but not yet seen there
-(matched by header stamp, in order; samples the stage drops, NaN/Inf, are passed over).  When a new
-publisher on ``flow_topic`` appears after its output stopped -- the node was restarted -- the replay
-waits until the new node also subscribes ``imu/data_raw``, gives the other subscribers of the new
-publisher ``RESTART_SETTLE_S`` to match it (discovery runs in parallel in each process), and sends
-the unconfirmed messages again, oldest first; then it goes on with the bag.  At the end of the bag
+(matched by header stamp, in order; samples the stage drops, NaN/Inf, are passed over).  A new
+subscription on ``imu/data_raw`` or a new publisher on ``flow_topic`` holds the stream until it is
+clear whether the old node lives on (its output continues) or not: when nothing comes out for
+``RESTART_IDLE_S`` after a new publisher appeared, the node was restarted, and the replay waits
+until the new node subscribes ``imu/data_raw``, gives the other subscribers of the new publisher
+``RESTART_SETTLE_S`` to match it (discovery runs in parallel in each process), and sends the
+unconfirmed messages again, oldest first; then it goes on with the bag.  (A sample the dead node
+published just before it died may so arrive twice: downstream drops the repeated stamp.)  At the end of the bag
 it waits until every Imu message has been seen downstream (trailing NaN/Inf samples excepted) or
 until ``ack_timeout`` passes without output there (a warning).  No publisher on ``flow_topic``:
 only the writer's own back-pressure, as above.
@@ -278,6 +281,9 @@ class ReplayNode(Node):
         """Start of a loop at rate 0: engage flow control if ``flow_topic`` has a (matching) publisher."""
         topic = self.cfg.flow_topic
         if not topic or self._flow_sub is None:
+            if self._flow_condition is None:  # (the one-process pipeline has its own window)
+                self.get_logger().info("flow control off (flow_topic empty): rate 0 relies on the subscribers' "
+                                       "acknowledgements only")
             return False
         if self.count_publishers(topic) == 0:
             self.get_logger().info(f"flow control off: no publisher on {topic} (rate 0 relies on the "
