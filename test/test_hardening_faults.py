@@ -352,22 +352,42 @@ def test_repeated_signals_during_shutdown_still_exit_0_without_traceback(colcon_
     assert "Traceback" not in p.out and "KeyboardInterrupt" not in p.out, p.out
 
 
+def _catches_sigterm(pid: int) -> bool:
+    """The process has a handler for SIGTERM (bit 15 of SigCgt in /proc/PID/status).  The interpreter
+    itself only catches SIGINT; SIGTERM is caught from the executable's first line on
+    (subsea_imu_ros.entry), so this tells that the start-up protection is in place."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            mask = next(int(line.split()[1], 16) for line in f if line.startswith("SigCgt:"))
+    except (OSError, StopIteration):
+        return False
+    return bool(mask & (1 << (signal.SIGTERM - 1)))
+
+
 @pytest.mark.parametrize("name", ["replay", "calibration", "integrator", "summary", "pipeline"])
 def test_a_signal_during_start_up_exits_0_without_traceback(colcon_install, ros_env, drop_bag, name):
     """SIGINT or SIGTERM while the executable is still importing rclpy and numpy (before the node
     exists): exit 0, no traceback (subsea_imu_ros.entry installs a quiet handler first).  The signal
-    goes out 0.15 or 0.3 s after the process started (past the interpreter's own start-up, which no
-    Python code can protect); a trial whose node got as far as logging counts
-    as 'after start', which the shutdown test covers -- at least one trial per executable must land
-    in the start-up (nothing logged yet)."""
+    goes out as soon as that handler is in place (seen in /proc: the process catches SIGTERM), or
+    0.15 s later -- never in the interpreter's own start-up before the executable's first line, which
+    no Python code can protect (with a fixed delay from the process start, a loaded machine once
+    put the signal there).  A trial whose node got as far as logging counts as 'after start', which
+    the shutdown test covers -- at least one trial per executable must land in the start-up
+    (nothing logged yet)."""
     params = {"replay": (f"bag:={drop_bag}", "rate:=1.0"),
               "pipeline": (f"bag:={drop_bag}", "rate:=1.0", f"initial_azimuth_deg:={AZ}")}.get(name, ())
     in_start_up = 0
-    for sig, delay_s in ((signal.SIGINT, 0.15), (signal.SIGTERM, 0.15), (signal.SIGINT, 0.3), (signal.SIGTERM, 0.3)):
+    for sig, delay_s in ((signal.SIGINT, 0.0), (signal.SIGTERM, 0.0), (signal.SIGINT, 0.15), (signal.SIGTERM, 0.15)):
         p = Proc(colcon_install, ros_env, name, *params)
         try:
-            with contextlib.suppress(subprocess.TimeoutExpired):
-                p.p.wait(timeout=delay_s)  # it must not end by itself meanwhile
+            deadline = time.monotonic() + 30
+            while not _catches_sigterm(p.p.pid) and p.p.poll() is None and time.monotonic() < deadline:
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    p.p.wait(timeout=0.001)  # polls the process state (it must not end meanwhile)
+            assert _catches_sigterm(p.p.pid), f"{name}: no SIGTERM handler within 30 s:\n{p.out}"
+            if delay_s:
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    p.p.wait(timeout=delay_s)  # it must not end by itself meanwhile
             assert p.p.poll() is None, f"{name} ended before the signal:\n{p.out}"
             logged_before = bool(p.lines)
             p.p.send_signal(sig)
@@ -375,6 +395,6 @@ def test_a_signal_during_start_up_exits_0_without_traceback(colcon_install, ros_
         finally:
             p.kill()
         in_start_up += not logged_before
-        assert code == 0, f"{name}: exit {code} after {sig.name} at {delay_s} s:\n{p.out}"
+        assert code == 0, f"{name}: exit {code} after {sig.name} at +{delay_s} s:\n{p.out}"
         assert "Traceback" not in p.out and "KeyboardInterrupt" not in p.out, p.out
     assert in_start_up >= 1, f"{name}: every signal arrived after the node had started logging"
