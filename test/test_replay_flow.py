@@ -92,3 +92,75 @@ def test_a_long_stream_with_random_drops_keeps_exactly_the_unconfirmed_tail():
         f.confirm(stamps[k])
     assert f.confirmed == seen[-1] + 1
     assert [m.stamp_ns for m in f.pending() if m.stamp_ns is not None] == stamps[seen[-1] + 1:]
+
+
+# -- the replay node with a calibration node downstream, in process ------------------------------------
+
+@pytest.fixture
+def ctx():
+    from ros_fixtures import RosContext
+
+    c = RosContext()
+    yield c
+    c.close()
+
+
+def _nan_tail_bag(tmp_path, n_nan: int):
+    from ros_fixtures import short_drop
+
+    from subsea_imu_ros.bagio import write_imu_bag
+    from subsea_imu_ros.core.types import ImuSamples
+
+    imu = short_drop(seed=5).imu
+    w, f = imu.omega_b.copy(), imu.f_b.copy()
+    w[len(imu) // 3, 0] = np.nan  # one in the middle: passed over by the next stamp
+    f[-n_nan:, 2] = np.nan  # the tail: never comes out of the calibration node
+    write_imu_bag(tmp_path / "nan_tail", ImuSamples(imu.t_ns, w, f), None)
+    return tmp_path / "nan_tail", len(imu)
+
+
+@pytest.mark.ros
+def test_flow_control_confirms_every_sample_and_does_not_wait_for_a_dropped_nan_tail(ctx, tmp_path):
+    """Rate 0 into a calibration node: flow control engages, every finite Imu message is confirmed
+    on imu/data_calibrated, the NaN ones (dropped by the calibration node) are passed over or, at the
+    end of the bag, not waited for: the replay ends long before ``ack_timeout`` (120 s here)."""
+    from rclpy.parameter import Parameter
+    from ros_fixtures import executor, spin_until
+
+    from subsea_imu_ros.nodes.calibration import CalibrationNode
+    from subsea_imu_ros.nodes.replay import ReplayNode
+
+    bag, n = _nan_tail_bag(tmp_path, n_nan=4)
+    cal = ctx.add(CalibrationNode(context=ctx.context, parameter_overrides=[Parameter("imu_qos", value="reliable")]))
+    over = [Parameter("bag", value=str(bag)), Parameter("rate", value=0.0), Parameter("wait_for_subscribers", value=1),
+            Parameter("ack_timeout", value=120.0), Parameter("flow_window", value=200)]
+    rp = ctx.add(ReplayNode(context=ctx.context, parameter_overrides=over))
+    ex = executor(ctx, cal, rp)
+    assert spin_until(ex, rp.finished.is_set, 60), f"replay not finished: {rp._flow.imu} unconfirmed"
+    assert rp._exit.code == 0
+    assert rp.published == n and cal.received == n and cal.dropped_nonfinite == 5
+    # all but the 4 trailing NaN ones confirmed (the middle NaN passed over by its successor)
+    assert (rp._flow.confirmed, rp._flow.skipped) == (n - 4, 1)
+    assert (rp.resent, rp.restarts_seen) == (0, 0)
+    assert len(rp._flow) == 0 and not rp._flow_on  # the ledger was emptied at the end of the bag
+
+
+@pytest.mark.ros
+def test_flow_control_is_off_without_a_publisher_on_flow_topic(ctx, tmp_path):
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from ros_fixtures import executor, spin_until
+
+    from subsea_imu_ros.conversions import Imu
+    from subsea_imu_ros.nodes.replay import ReplayNode
+    from subsea_imu_ros.qos import imu_subscription_qos
+
+    bag, n = _nan_tail_bag(tmp_path, n_nan=1)
+    sink = ctx.add(Node("sink", context=ctx.context))
+    got = []
+    sink.create_subscription(Imu, "imu/data_raw", got.append, imu_subscription_qos("reliable"))
+    over = [Parameter("bag", value=str(bag)), Parameter("rate", value=0.0), Parameter("wait_for_subscribers", value=1)]
+    rp = ctx.add(ReplayNode(context=ctx.context, parameter_overrides=over))
+    ex = executor(ctx, sink, rp)
+    assert spin_until(ex, lambda: rp.finished.is_set() and len(got) >= n, 60)
+    assert rp._flow.confirmed == 0 and not rp._flow_on and len(rp._flow) == 0
