@@ -164,3 +164,31 @@ def test_flow_control_is_off_without_a_publisher_on_flow_topic(ctx, tmp_path):
     ex = executor(ctx, sink, rp)
     assert spin_until(ex, lambda: rp.finished.is_set() and len(got) >= n, 60)
     assert rp._flow.confirmed == 0 and not rp._flow_on and len(rp._flow) == 0
+
+
+@pytest.mark.ros
+def test_a_second_calibration_node_joining_a_live_stream_is_not_taken_for_a_restart(ctx, tmp_path):
+    """A new publisher on flow_topic while the old one's output goes on: no resend (that would
+    repeat samples downstream), the stream is held at most until the old node's next output."""
+    from rclpy.parameter import Parameter
+    from ros_fixtures import executor, short_drop, spin_until, write_session_bag
+
+    from subsea_imu_ros.nodes.calibration import CalibrationNode
+    from subsea_imu_ros.nodes.replay import ReplayNode
+
+    s = short_drop(seed=6, hang_s=12.0)
+    bag = write_session_bag(s, tmp_path / "drop", temperature=False)
+    reliable = [Parameter("imu_qos", value="reliable")]
+    cal = ctx.add(CalibrationNode(context=ctx.context, parameter_overrides=reliable))
+    over = [Parameter("bag", value=str(bag)), Parameter("rate", value=0.0), Parameter("wait_for_subscribers", value=1),
+            Parameter("flow_window", value=20)]
+    rp = ctx.add(ReplayNode(context=ctx.context, parameter_overrides=over))
+    ex = executor(ctx, cal, rp)
+    assert spin_until(ex, lambda: rp._flow.confirmed >= 300, 60)
+    second = ctx.add(CalibrationNode(context=ctx.context, parameter_overrides=reliable))
+    ex.add_node(second)
+    assert spin_until(ex, lambda: second.received > 0, 60), "the second node never got a sample"
+    assert spin_until(ex, rp.finished.is_set, 60)
+    assert rp._exit.code == 0 and rp.published == len(s.imu)
+    assert (rp.restarts_seen, rp.resent) == (0, 0)
+    assert cal.received == len(s.imu)
