@@ -79,8 +79,10 @@ def test_pending_is_what_to_send_again_oldest_first_with_the_temperature_between
     f = _ledger([1, 2, 3, 4], temperature_every=2)  # T0 I1 I2 T2 I3 I4
     f.confirm(1)
     assert [(m.topic, m.stamp_ns) for m in f.pending()] == [("imu", 2), ("temp", None), ("imu", 3), ("imu", 4)]
+    f.confirm(2)  # the ledger now starts with a temperature message
+    assert f.pending()[0].stamp_ns is None and f.oldest_imu_stamp() == 3
     f.clear()
-    assert (f.imu, len(f)) == (0, 0)
+    assert (f.imu, len(f), f.oldest_imu_stamp()) == (0, 0, None)
 
 
 def test_a_long_stream_with_random_drops_keeps_exactly_the_unconfirmed_tail():
@@ -192,3 +194,13 @@ def test_a_second_calibration_node_joining_a_live_stream_is_not_taken_for_a_rest
     assert rp._exit.code == 0 and rp.published == len(s.imu)
     assert (rp.restarts_seen, rp.resent) == (0, 0)
     assert cal.received == len(s.imu)
+
+
+def test_confirm_reports_what_it_passed_over():
+    f = _ledger([1, 2, 3, 4], temperature_every=2)  # T0 I1 I2 T2 I3 I4
+    f.confirm(1)
+    assert f.last_skipped == []
+    f.confirm(4)
+    assert [m.stamp_ns for m in f.last_skipped] == [2, 3]
+    f.confirm(99)
+    assert f.last_skipped == []

@@ -52,6 +52,7 @@ class InFlight:
         self.confirmed = 0  # Imu messages confirmed (all time)
         self.skipped = 0  # Imu messages confirmed by a later stamp (dropped downstream)
         self.unmatched = 0  # downstream stamps that matched nothing unconfirmed
+        self.last_skipped: list[Sent] = []  # Imu messages the latest confirm() passed over
 
     def __len__(self) -> int:
         return len(self._sent)
@@ -67,15 +68,25 @@ class InFlight:
         upto = next((i for i, s in enumerate(self._sent) if s.stamp_ns == stamp_ns), None)
         if upto is None:
             self.unmatched += 1
+            self.last_skipped = []
             return 0
         n = 0
+        skipped = []
         for _ in range(upto + 1):
-            if self._sent.popleft().stamp_ns is not None:
+            m = self._sent.popleft()
+            if m.stamp_ns is not None:
                 n += 1
+                skipped.append(m)
+        skipped.pop()  # the confirmed one
+        self.last_skipped = skipped
         self.imu -= n
         self.confirmed += n
         self.skipped += n - 1
         return n
+
+    def oldest_imu_stamp(self) -> int | None:
+        """The stamp of the oldest unconfirmed Imu message (the ledger may start with temperature)."""
+        return next((s.stamp_ns for s in self._sent if s.stamp_ns is not None), None)
 
     def pending(self) -> list[Sent]:
         """A copy of the unconfirmed messages, oldest first (what to send again)."""

@@ -159,6 +159,10 @@ class ReplayNode(Node):
         self._raw_new_at: float | None = None  # a new subscription on imu/data_raw matched (wall)
         self._raw_matched_total = 0  # subscriptions ever matched on imu/data_raw
         self._raw_total_at_progress = 0  # ... when the last stamp was seen downstream
+        self._raw_count_seen = 0  # imu/data_raw's matched subscriptions when last asked
+        self._raw_count_at_progress = 0  # ... when the last stamp was seen downstream
+        self._down_matched_total = 0  # publishers ever matched on flow_topic
+        self.lost_downstream = 0  # finite Imu messages confirmed by a later stamp: never came out
         self.resent = 0  # Imu messages sent again to a restarted downstream node
         self.restarts_seen = 0
         self._flow_sub = None
@@ -231,11 +235,13 @@ class ReplayNode(Node):
         return resp
 
     # -- end-to-end flow control: executor callbacks ----------------------------------------------
+    # (new matches are counted from the cumulative totals: the EventsExecutor's first payload has
+    # its *_change fields at 0)
     def _on_raw_matched(self, info) -> None:
         with self._cv:
-            self._raw_matched_total = info.total_count
-            if info.total_count_change > 0 and self._flow_on:
+            if info.total_count > self._raw_matched_total and self._flow_on:
                 self._raw_new_at = time.monotonic()  # maybe a restarted node: hold until it is clear
+            self._raw_matched_total = info.total_count
             self._cv.notify_all()
 
     def _on_downstream(self, data: bytes) -> None:
@@ -244,15 +250,27 @@ class ReplayNode(Node):
         except ValueError:
             return
         with self._cv:
-            if self._flow_on and self._flow.confirm(stamp):
-                self._down_last = time.monotonic()
-                self._raw_total_at_progress = self._raw_matched_total
-                self._cv.notify_all()
+            if not (self._flow_on and self._flow.confirm(stamp)):
+                return
+            self._down_last = time.monotonic()
+            self._raw_total_at_progress = self._raw_matched_total
+            self._raw_count_at_progress = self._raw_count_seen
+            skipped = self._flow.last_skipped
+            self._cv.notify_all()
+        if skipped:  # passed over: NaN/Inf the next stage drops, or lost on the way
+            lost = [m for m in skipped if _finite(m.cdr)]
+            if lost:
+                self.lost_downstream += len(lost)
+                self.get_logger().warning(
+                    f"{len(lost)} Imu message(s) from stamp {lost[0].stamp_ns / NS_PER_S:.3f} s never came out on "
+                    f"{self.cfg.flow_topic} (lost by the next stage; {self.lost_downstream} so far)",
+                    throttle_duration_sec=5.0)
 
     def _on_downstream_matched(self, info) -> None:
         with self._cv:
-            if info.total_count_change > 0 and self._flow_on:
+            if info.total_count > self._down_matched_total and self._flow_on:
                 self._down_new_at = time.monotonic()
+            self._down_matched_total = info.total_count
             self._cv.notify_all()
 
     def _flow_state(self) -> str:
@@ -263,6 +281,12 @@ class ReplayNode(Node):
         second node joined).  A new subscription on imu/data_raw holds the stream until that is
         clear, so that a restarted node gets the resent messages before any new one."""
         now = time.monotonic()
+        # the writer's matched count, asked here before every message (synchronous, unlike the matched
+        # event): a restarted node must get the resent messages before any new one
+        count = self.imu_pub.get_subscription_count()
+        if count > self._raw_count_seen and self._flow_on:
+            self._raw_new_at = now
+        self._raw_count_seen = count
         if self._down_new_at is not None:
             if self._down_last >= self._down_new_at or not self._flow.imu:
                 self._down_new_at = None
@@ -300,6 +324,8 @@ class ReplayNode(Node):
             self._down_last = time.monotonic()
             self._down_new_at = self._raw_new_at = None
             self._raw_total_at_progress = self._raw_matched_total
+            self._raw_count_seen = self._raw_count_at_progress = self.imu_pub.get_subscription_count()
+            self._down_matched_total = max(self._down_matched_total, self._flow_sub.get_publisher_count())
         self.get_logger().info(f"flow control on: at most {self.cfg.flow_window} Imu messages in flight until "
                                f"seen on {topic}; resent to a restarted node")
         return True
@@ -311,20 +337,24 @@ class ReplayNode(Node):
             idle = time.monotonic() - self._down_last
             self._down_new_at = self._raw_new_at = None
             self.restarts_seen += 1
-            before = self._raw_total_at_progress
+            before, before_count = self._raw_total_at_progress, self._raw_count_at_progress
         self.get_logger().info(f"{self.cfg.flow_topic}: a new publisher and no output there for {idle:.1f} s: "
                                "the next stage was restarted")
-        self._wait(lambda: self._raw_matched_total > before, self.cfg.wait_for_subscribers_timeout or None)
+        # the new node's imu/data_raw subscription: a match since the old node's last output (the dead
+        # one may still be matched, or gone if its lease expired: either counter may show it first)
+        self._wait(lambda: self._raw_matched_total > before or self.imu_pub.get_subscription_count() > before_count,
+                   self.cfg.wait_for_subscribers_timeout or None)
         self._wait(lambda: False, RESTART_SETTLE_S)
         if self._stop:
             return False
         with self._cv:
             pending = self._flow.pending()
+            oldest = self._flow.oldest_imu_stamp()
             self._down_last = time.monotonic()
         n_imu = sum(m.stamp_ns is not None for m in pending)
         if n_imu:
             self.get_logger().info(
-                f"sending {n_imu} Imu message(s) again from stamp {pending[0].stamp_ns / NS_PER_S:.3f} s "
+                f"sending {n_imu} Imu message(s) again from stamp {oldest / NS_PER_S:.3f} s "
                 f"(not seen on {self.cfg.flow_topic} before the restart)")
         for m in pending:
             if not self._publish(self._pubs[m.topic], m.cdr):
