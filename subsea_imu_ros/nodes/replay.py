@@ -31,7 +31,9 @@ clear whether the old node lives on (its output continues) or not: when nothing 
 until the new node subscribes ``imu/data_raw``, gives the other subscribers of the new publisher
 ``RESTART_SETTLE_S`` to match it (discovery runs in parallel in each process), and sends the
 unconfirmed messages again, oldest first; then it goes on with the bag.  (A sample the dead node
-published just before it died may so arrive twice: downstream drops the repeated stamp.)  At the end of the bag
+published just before it died may so arrive twice: downstream drops the repeated stamp.)  A finite
+sample passed over by a later stamp never came out downstream: it is counted
+(``lost_downstream``) and warned about, at most every 5 s.  At the end of the bag
 it waits until every Imu message has been seen downstream (trailing NaN/Inf samples excepted) or
 until ``ack_timeout`` passes without output there (a warning).  No publisher on ``flow_topic``:
 only the writer's own back-pressure, as above.
