@@ -87,7 +87,11 @@ SWITCH_INTERVAL_S = 0.0005  # GIL switch interval: a due message waits at most t
 RESTART_IDLE_S = 0.5
 RAW_MATCH_HOLD_S = 2.0  # a new imu/data_raw subscription holds the stream this long at most
 HOLD_LOG_S = 1.0  # a flow hold with no output downstream for this long is logged (once per hold)
-RESTART_SETTLE_S = 1.0  # after the restarted node matched: time for its other subscribers to match it
+# After the restarted node matched: time for its other subscribers to match it.  Measured after a
+# SIGKILL + restart (Fast DDS, one host, the matched log lines of every node): the new writer matched
+# its readers one by one over up to 3.3 s after the node was up; 1 s once let the in-test probe miss
+# the whole resend (fresh-clone CI run).
+RESTART_SETTLE_S = 5.0
 FLOW_MATCH_WAIT_S = 5.0  # start of playback: wait this long for a graph publisher on flow_topic to match
 _END = object()
 
