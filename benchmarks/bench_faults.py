@@ -40,7 +40,6 @@ PARAMS = {"calibration": ["imu_qos:=reliable"],
           "summary": ["imu_qos:=reliable", f"initial_azimuth_deg:={AZ}"]}
 READY = {"calibration": "no calibration_file", "integrator": "waiting for", "summary": "serving"}
 # (victim, rate, hang_s, kill after N published messages)
-LOG_DIR: str | None = None  # --logs
 SCENARIOS = [("integrator", 1.0, 12.0, 200), ("calibration", 1.0, 12.0, 200),
              ("integrator", 0.0, 80.0, 1000), ("calibration", 0.0, 80.0, 1000)]
 
@@ -99,7 +98,8 @@ def wait_connected(procs: dict, count: int = 1, timeout_s: float = 60.0) -> None
         procs["calibration"].t.join(timeout=0.05)
 
 
-def run_once(victim: str, rate: float, bag: Path, kill_after: int, ref: dict, env: dict) -> dict:
+def run_once(victim: str, rate: float, bag: Path, kill_after: int, ref: dict, env: dict,
+             log_dir: str | None = None) -> dict:
     procs = {n: start(n, env) for n in ("summary", "integrator", "calibration")}
     wait_connected(procs)
     replay = Proc("replay", [f"bag:={bag}", f"rate:={rate}", "wait_for_subscribers:=1", "progress_period:=0.1"],
@@ -133,8 +133,8 @@ def run_once(victim: str, rate: float, bag: Path, kill_after: int, ref: dict, en
             if p.p.poll() is None:
                 p.p.kill()
     s = json.loads(resp["message"]) if resp["success"] else {}
-    if LOG_DIR is not None:  # --logs: every process's output and the summary, for a diagnosis
-        run_dir = Path(LOG_DIR) / f"{victim}_{rate:g}_{time.strftime('%H%M%S')}"
+    if log_dir is not None:  # --logs: every process's output and the summary, for a diagnosis
+        run_dir = Path(log_dir) / f"{victim}_{rate:g}_{time.strftime('%H%M%S')}"
         run_dir.mkdir(parents=True, exist_ok=True)
         for p in (replay, old, *procs.values()):
             (run_dir / f"{p.name}_{p.p.pid}.log").write_text(p.out)
@@ -166,8 +166,6 @@ def main() -> int:
                     help="run one scenario only, e.g. calibration,0")
     ap.add_argument("--logs", default=None, metavar="DIR", help="keep every process's output and summary here")
     args = ap.parse_args()
-    global LOG_DIR
-    LOG_DIR = args.logs
     scenarios = SCENARIOS
     if args.only:
         victim, _, rate = args.only.partition(",")
@@ -194,7 +192,7 @@ def main() -> int:
     ok = True
     for victim, rate, hang, kill_after in scenarios:
         for _ in range(args.runs):
-            r = run_once(victim, rate, bags[hang], kill_after, refs[hang], env)
+            r = run_once(victim, rate, bags[hang], kill_after, refs[hang], env, args.logs)
             lost = None if r["samples"] is None else r["n"] - r["samples"]
             gap = "-" if r["gap_s"] is None else f"{r['gap_s']:.2f}"
             line = (f"{victim:11s} {rate:5.1f} {r['n']:5d} {r['killed_at']:8d} {r['restart_s']:9.1f} | "

@@ -138,6 +138,20 @@ class Graph:
                    and all(p.count(READER_MATCHED) >= count for p in readers), timeout_s,
                    f"{CAL_TOPIC} matched (x{count}) by {[p.name for p in readers]} and the probe")
 
+    def replaying(self, bag, rate: float) -> tuple[dict, Proc]:
+        """Summary, integrator and calibration, connected (see :meth:`connected`), then the replay of
+        ``bag`` at ``rate``: ``(procs by name, replay)``."""
+        procs = {name: self.start(name) for name in ("summary", "integrator", "calibration")}
+        self.connected(procs["calibration"], (procs["summary"], procs["integrator"]))
+        return procs, self.start("replay", f"bag:={bag}", f"rate:={rate}", "wait_for_subscribers:=1")
+
+    def restart(self, procs: dict, name: str) -> int:
+        """SIGKILL ``procs[name]`` and start it again; the probe's last stamp at the kill (ns)."""
+        _kill(procs[name])
+        at_kill_ns = self.stamps[-1]
+        procs[name] = self.start(name)
+        return at_kill_ns
+
     def summary(self, samples: int = 0, last_s: float | None = None, timeout_s=60.0) -> dict:
         """The launch summary once it is complete, covers ``samples`` samples and (``last_s``) ends
         with the sample of that stamp (polled, bounded)."""
@@ -190,13 +204,9 @@ def _aligned_from_s(out: str) -> float:
 def test_integrator_killed_and_restarted_realigns_and_the_summary_is_unchanged(graph, drop_bag):
     imu = read_imu(drop_bag)
     n = len(imu)
-    procs = {name: graph.start(name) for name in ("summary", "integrator", "calibration")}
-    graph.connected(procs["calibration"], (procs["summary"], procs["integrator"]))
-    replay = graph.start("replay", f"bag:={drop_bag}", "rate:=1.0", "wait_for_subscribers:=1")
+    procs, replay = graph.replaying(drop_bag, 1.0)
     graph.until(lambda: len(graph.stamps) >= 200, 60, "200 samples into the hang")
-    _kill(procs["integrator"])
-    killed_at_s = graph.stamps[-1] / NS_PER_S
-    procs["integrator"] = graph.start("integrator")
+    killed_at_s = graph.restart(procs, "integrator") / NS_PER_S
     assert graph.finished(replay, 120) == 0, replay.out
     graph.until(lambda: len(graph.stamps) >= n, 120, "every sample at the probe")
     assert len(graph.stamps) == n  # the calibration kept publishing: nothing lost downstream
@@ -222,12 +232,9 @@ def test_integrator_killed_and_restarted_realigns_and_the_summary_is_unchanged(g
 def test_calibration_killed_and_restarted_in_the_hang_reports_the_gap_and_keeps_the_headline(graph, drop_bag):
     last_ns = int(read_imu(drop_bag).t_ns[-1])
     n = len(read_imu(drop_bag))
-    procs = {name: graph.start(name) for name in ("summary", "integrator", "calibration")}
-    graph.connected(procs["calibration"], (procs["summary"], procs["integrator"]))
-    replay = graph.start("replay", f"bag:={drop_bag}", "rate:=1.0", "wait_for_subscribers:=1")
+    procs, replay = graph.replaying(drop_bag, 1.0)
     graph.until(lambda: len(graph.stamps) >= 200, 60, "200 samples into the hang")
-    _kill(procs["calibration"])
-    procs["calibration"] = graph.start("calibration")
+    graph.restart(procs, "calibration")
     graph.connected(procs["calibration"], (procs["summary"], procs["integrator"]), count=2)
     assert graph.finished(replay, 120) == 0, replay.out
     graph.until(lambda: graph.stamps and graph.stamps[-1] == last_ns, 30, "the last sample")
@@ -254,13 +261,10 @@ def test_calibration_killed_at_rate_0_and_restarted_loses_nothing_the_replay_sen
     so only the replay's ledger of what has not come out on imu/data_calibrated can restore it."""
     imu = read_imu(long_bag)
     want = imu.t_ns.tolist()
-    procs = {name: graph.start(name) for name in ("summary", "integrator", "calibration")}
-    graph.connected(procs["calibration"], (procs["summary"], procs["integrator"]))
-    replay = graph.start("replay", f"bag:={long_bag}", "rate:=0.0", "wait_for_subscribers:=1")
+    procs, replay = graph.replaying(long_bag, 0.0)
     replay.wait_for("flow control on", 60)
     graph.until(lambda: len(graph.stamps) >= 1000, 60, "1000 samples")
-    _kill(procs["calibration"])
-    procs["calibration"] = graph.start("calibration")
+    graph.restart(procs, "calibration")
     assert graph.finished(replay, 240) == 0, replay.out
     graph.until(lambda: graph.stamps and graph.stamps[-1] == want[-1], 120, "the last sample at the probe")
     assert "the next stage was restarted" in replay.out and "sent again" in replay.out, replay.out
@@ -284,12 +288,9 @@ def test_calibration_killed_at_rate_0_and_restarted_loses_nothing_the_replay_sen
 @pytest.mark.slow
 def test_a_killed_subscriber_holds_the_stream_until_dds_drops_it_then_everything_arrives(graph, long_bag):
     imu = read_imu(long_bag)
-    procs = {name: graph.start(name) for name in ("summary", "integrator", "calibration")}
-    graph.connected(procs["calibration"], (procs["summary"], procs["integrator"]))
-    replay = graph.start("replay", f"bag:={long_bag}", "rate:=0.0", "wait_for_subscribers:=1")
+    procs, replay = graph.replaying(long_bag, 0.0)
     graph.until(lambda: len(graph.stamps) >= 500, 60, "500 samples")
-    _kill(procs["integrator"])
-    procs["integrator"] = graph.start("integrator")
+    graph.restart(procs, "integrator")
     # the dead reader stays matched until its lease expires (Fast DDS: 20 s); meanwhile the writers hold
     assert graph.finished(replay, 180) == 0, replay.out
     graph.until(lambda: len(graph.stamps) >= len(imu), 120, "every sample at the probe")
